@@ -1,0 +1,80 @@
+//! `crackle bench`: times a stage of the pipeline. Timings belong in a benchmark, never in a
+//! test; the figures in docs/performance.md come from this command.
+
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::{Args, ValueEnum};
+use crackle::progress::Silent;
+use crackle::sample::sediment;
+
+use super::Common;
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+enum Stage {
+    /// Sequential sedimentation of the preset's sample.
+    Sample,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Which stage to time.
+    #[arg(long, value_enum, default_value = "sample")]
+    stage: Stage,
+    /// Repetitions (the fastest and the median are reported).
+    #[arg(long, default_value_t = 3)]
+    repeat: usize,
+    /// Print one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: BenchArgs) -> Result<()> {
+    let config = args.common.resolve()?;
+    let repeat = args.repeat.max(1);
+    match args.stage {
+        Stage::Sample => {
+            let mut secs = Vec::new();
+            let mut particles = 0;
+            let mut dropped = 0;
+            let mut steps = 0;
+            for _ in 0..repeat {
+                let t = Instant::now();
+                let (packing, report) = sediment(&config, &mut Silent);
+                secs.push(t.elapsed().as_secs_f64());
+                particles = packing.len();
+                dropped = report.dropped;
+                steps = report.total_steps;
+            }
+            secs.sort_by(f64::total_cmp);
+            let (best, median) = (secs[0], secs[secs.len() / 2]);
+            if args.json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "stage": "sample",
+                        "preset": config.preset.name(),
+                        "particles": particles,
+                        "grains_dropped": dropped,
+                        "steps": steps,
+                        "repeat": repeat,
+                        "best_secs": best,
+                        "median_secs": median,
+                        "grains_per_sec": dropped as f64 / best,
+                        "ns_per_step": best * 1e9 / steps as f64,
+                    })
+                );
+            } else {
+                println!(
+                    "sample ({}): {particles} grains kept of {dropped} dropped, {steps} steps; best {best:.3} s, median {median:.3} s ({:.0} grains/s, {:.1} ns/step)",
+                    config.preset.name(),
+                    dropped as f64 / best,
+                    best * 1e9 / steps as f64
+                );
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,102 @@
+//! Command-line interface: clap commands, each resolving its settings once
+//! (command line > config file > preset > defaults) and calling the library.
+
+mod bench;
+mod progress;
+mod sample;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+use clap::{Args, Parser, Subcommand};
+use crackle::{Config, Overrides, Preset};
+
+/// crackle: discrete element simulation of porous rock failing under uniaxial compression.
+#[derive(Debug, Parser)]
+#[command(name = "crackle", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Build a sample by sequential sedimentation; writes DIR/packing.csv and DIR/packing.json.
+    Sample(sample::SampleArgs),
+    /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
+    Bench(bench::BenchArgs),
+    /// Print the resolved configuration as TOML (every parameter, usable with --config).
+    Config(ConfigArgs),
+}
+
+/// Options every command shares.
+#[derive(Debug, Clone, Args)]
+pub struct Common {
+    /// Starting point of the configuration [default: small].
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
+    /// TOML file laid over the preset (every parameter; unknown keys are rejected).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+    /// Seed of every random stream [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Worker threads, 0 = one per core [default: 0]. Results do not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+impl Common {
+    /// Resolves the configuration and sets up the thread pool.
+    pub fn resolve(&self) -> Result<Config> {
+        let text = match &self.config {
+            Some(path) => Some(
+                std::fs::read_to_string(path).map_err(|e| crackle::Error::Io {
+                    path: path.clone(),
+                    message: format!("cannot read config file: {e}"),
+                })?,
+            ),
+            None => None,
+        };
+        let name = self
+            .config
+            .as_deref()
+            .map(Path::display)
+            .map(|d| d.to_string());
+        let file = match (&name, &text) {
+            (Some(n), Some(t)) => Some((n.as_str(), t.as_str())),
+            _ => None,
+        };
+        let overrides = Overrides {
+            preset: self.preset,
+            seed: self.seed,
+            threads: self.threads,
+        };
+        let config = Config::resolve(file, &overrides)?;
+        // The global pool can only be built once; a second command in one process keeps it.
+        let _ = rayon::ThreadPoolBuilder::new()
+            .num_threads(config.threads)
+            .build_global();
+        Ok(config)
+    }
+}
+
+#[derive(Debug, Args)]
+struct ConfigArgs {
+    #[command(flatten)]
+    common: Common,
+}
+
+/// Parses the command line and runs the command.
+pub fn main() -> Result<()> {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Sample(args) => sample::run(args),
+        Command::Bench(args) => bench::run(args),
+        Command::Config(args) => {
+            let config = args.common.resolve()?;
+            print!("{}", config.to_toml());
+            Ok(())
+        }
+    }
+}

@@ -1,0 +1,594 @@
+//! Parameters of a crackle run, with their units and defaults, and the one place where they
+//! are resolved and validated.
+//!
+//! Settings resolve as **command line > config file > preset > defaults**: a preset is a full
+//! [`Config`]; a TOML config file is laid over it key by key (unknown keys are rejected); the
+//! command line's `--seed` and `--threads` are laid over that. [`Config::validate`] then checks
+//! every value once, so the physics modules can trust what they are handed.
+//!
+//! Lengths of the sample are given in units of the smallest radius `R_min` (as in the paper);
+//! `sample.r_min_m` turns them into metres, and everything crackle writes is SI.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::ConfigError;
+
+/// The named starting points for a configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// A cylinder of the paper's aspect ratio and grain sizes, half its diameter and height
+    /// (≈ 2 500 particles): the default, so that a full run stays short.
+    Small,
+    /// The paper's cylinder: `D0 = 438.57 R_min`, `H0 = 1008.71 R_min` (≈ 20 000 particles).
+    Paper,
+    /// The paper's grains in a cylinder scaled up ×3.684 (≈ 10⁶ particles), for the
+    /// sedimentation benchmark.
+    Million,
+}
+
+impl Preset {
+    /// The full configuration this preset stands for.
+    pub fn config(self) -> Config {
+        let mut c = Config::default();
+        match self {
+            Preset::Small => {
+                c.sample.diameter_rmin = PAPER_DIAMETER_RMIN / 2.0;
+                c.sample.height_rmin = PAPER_HEIGHT_RMIN / 2.0;
+            }
+            Preset::Paper => {}
+            Preset::Million => {
+                // (10⁶ / 20 000)^(1/3) = 3.684: same aspect ratio, fifty times the volume.
+                c.sample.diameter_rmin = PAPER_DIAMETER_RMIN * 3.684;
+                c.sample.height_rmin = PAPER_HEIGHT_RMIN * 3.684;
+            }
+        }
+        c.preset = self;
+        c
+    }
+
+    /// The preset's name as written on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Small => "small",
+            Preset::Paper => "paper",
+            Preset::Million => "million",
+        }
+    }
+}
+
+/// Cylinder diameter of the paper's samples, in units of `R_min`.
+pub const PAPER_DIAMETER_RMIN: f64 = 438.57;
+/// Cylinder height of the paper's samples, in units of `R_min`.
+pub const PAPER_HEIGHT_RMIN: f64 = 1008.71;
+
+/// Every parameter of a run. Field docs give meaning, unit and default.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Config {
+    /// The preset this configuration started from (informative; set by resolution).
+    pub preset: Preset,
+    /// Seed of every random stream of the run. Default 1.
+    pub seed: u64,
+    /// Worker threads; 0 means one per core. Default 0. Results do not depend on it.
+    pub threads: usize,
+    /// Grain sizes and container.
+    pub sample: SampleConfig,
+    /// Numerics of the sequential sedimentation that builds the sample.
+    pub sedimentation: SedimentationConfig,
+    /// Material constants of grains and cement (used from the bonding stage on).
+    pub material: MaterialConfig,
+}
+
+impl Default for Config {
+    fn default() -> Self {
+        Config {
+            preset: Preset::Paper,
+            seed: 1,
+            threads: 0,
+            sample: SampleConfig::default(),
+            sedimentation: SedimentationConfig::default(),
+            material: MaterialConfig::default(),
+        }
+    }
+}
+
+/// Grain-size distribution and container (model.md §1, paper Eq. 3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SampleConfig {
+    /// The smallest radius `R_min` in metres: the length unit of the model. Default `1e-5`.
+    pub r_min_m: f64,
+    /// `R_max / R_min`, dimensionless, > 1. Default 20 (the paper's).
+    pub radius_ratio: f64,
+    /// `R̄ / R_min`, the location of the log-normal, dimensionless. Default 5 (the paper's).
+    pub mean_radius_rmin: f64,
+    /// `σ_R`, the width of the log-normal in `ln R`, dimensionless. Default 0.70: the paper
+    /// does not give it; 0.70 makes a paper-size cylinder hold ≈ 20 000 grains (see
+    /// docs/sample.md for the calibration).
+    pub sigma_r: f64,
+    /// Cylinder diameter `D0` in units of `R_min`. Default 438.57 (the paper's).
+    pub diameter_rmin: f64,
+    /// Cylinder height `H0` in units of `R_min`. Default 1008.71 (the paper's).
+    pub height_rmin: f64,
+    /// Two grains count as touching in the packing statistics when the gap between their
+    /// surfaces is below this fraction of the smaller radius. Dimensionless, default 0.05.
+    pub contact_gap_tol: f64,
+}
+
+impl Default for SampleConfig {
+    fn default() -> Self {
+        SampleConfig {
+            r_min_m: 1e-5,
+            radius_ratio: 20.0,
+            mean_radius_rmin: 5.0,
+            sigma_r: 0.70,
+            diameter_rmin: PAPER_DIAMETER_RMIN,
+            height_rmin: PAPER_HEIGHT_RMIN,
+            contact_gap_tol: 0.05,
+        }
+    }
+}
+
+/// Numerics of sequential sedimentation (paper §II.A). Sedimentation is a way to build a
+/// packing, not part of the fracture experiment, so it runs in reduced units: lengths in
+/// `R_min`, grain density 1, gravity 1, hence time in `τ = √(R_min/g)`. The grain stiffness
+/// here is a numerical choice that keeps gravity overlaps small (they are removed afterwards).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SedimentationConfig {
+    /// Grain Young's modulus in units of `ρ g R_min`. Default `3e5`: a resting `R_min`
+    /// grain overlaps its support by ≈ 1e-3 `R_min`.
+    pub stiffness: f64,
+    /// Poisson ratio of the grains in the Hertz stiffness, dimensionless. Default 0.2.
+    pub poisson: f64,
+    /// Viscoelastic constant `A` of the damped Hertz law (paper Eq. 1) in units of `τ`.
+    /// Default 0.02 (restitution ≈ 0.3 for a typical impact).
+    pub damping: f64,
+    /// Viscous drag on a grain while it touches anything, `F = −γ m v`, with `γ` in units of
+    /// `1/τ`. Default 0.5. Without it a frictionless grain slides on the flat floor (or along
+    /// a groove) for ever; it changes where a grain may come to rest only through its
+    /// path, not the condition of rest (balanced forces).
+    pub contact_drag: f64,
+    /// Side-wall stiffness `k_w` per unit radius, in units of `ρ g R_min²`
+    /// (`k_w,i = wall_stiffness · R_i`). Default `3e4`.
+    pub wall_stiffness: f64,
+    /// Damping ratio of the side-wall spring, dimensionless. Default 0.5.
+    pub wall_damping_ratio: f64,
+    /// A grain is at rest when its kinetic energy is below this fraction of `m g R`.
+    /// Dimensionless, default `1e-6`.
+    pub kinetic_threshold: f64,
+    /// ... and the sum of forces on it is below this fraction of its weight `m g`.
+    /// Dimensionless, default 0.05.
+    pub force_threshold: f64,
+    /// Time steps per Hertz contact time (at the fastest impact possible). Default 30.
+    pub steps_per_contact: f64,
+    /// A grain still moving after this many steps is stopped where it is (and counted).
+    /// Default 200 000.
+    pub max_steps_per_grain: u64,
+    /// Grains are released this far above the current top of the packing, in units of the
+    /// grain's radius. Default 1.
+    pub release_height_radii: f64,
+}
+
+impl Default for SedimentationConfig {
+    fn default() -> Self {
+        SedimentationConfig {
+            stiffness: 3e5,
+            poisson: 0.2,
+            damping: 0.02,
+            contact_drag: 0.5,
+            wall_stiffness: 3e4,
+            wall_damping_ratio: 0.5,
+            kinetic_threshold: 1e-6,
+            force_threshold: 0.05,
+            steps_per_contact: 30.0,
+            max_steps_per_grain: 200_000,
+            release_height_radii: 1.0,
+        }
+    }
+}
+
+/// Material constants (model.md §2, after Carmona et al., PRE 77, 051302, 2008).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MaterialConfig {
+    /// Young's modulus of the cementing beams `E_b` in Pa. Default `6e9`.
+    pub beam_youngs_modulus_pa: f64,
+    /// Poisson ratio of the beams `ν_b`, dimensionless. Default 0.2.
+    pub beam_poisson: f64,
+    /// Young's modulus of the grains `E_p` in Pa. Default `3e9`.
+    pub particle_youngs_modulus_pa: f64,
+    /// Poisson ratio of the grains `ν_p`, dimensionless. Default 0.2.
+    pub particle_poisson: f64,
+    /// Grain density `ρ` in kg/m³. Default 3000.
+    pub density_kg_m3: f64,
+    /// Coulomb friction coefficient `μ` between unbonded grains. Default 1.
+    pub friction: f64,
+}
+
+impl Default for MaterialConfig {
+    fn default() -> Self {
+        MaterialConfig {
+            beam_youngs_modulus_pa: 6e9,
+            beam_poisson: 0.2,
+            particle_youngs_modulus_pa: 3e9,
+            particle_poisson: 0.2,
+            density_kg_m3: 3000.0,
+            friction: 1.0,
+        }
+    }
+}
+
+/// What the command line may lay over the preset and the config file.
+#[derive(Debug, Clone, Default)]
+pub struct Overrides {
+    /// `--preset`: when absent, the config file's `preset` key, else `small`.
+    pub preset: Option<Preset>,
+    /// `--seed`.
+    pub seed: Option<u64>,
+    /// `--threads`.
+    pub threads: Option<usize>,
+}
+
+impl Config {
+    /// Resolves a configuration: command line > config file (TOML text, if any) > preset >
+    /// defaults, then validates it. `source` names the file in error messages.
+    pub fn resolve(file: Option<(&str, &str)>, cli: &Overrides) -> Result<Config, ConfigError> {
+        let table: toml::Table = match file {
+            Some((source, text)) => {
+                text.parse()
+                    .map_err(|e: toml::de::Error| ConfigError::Parse {
+                        file: source.to_string(),
+                        message: one_line(e.message()),
+                    })?
+            }
+            None => toml::Table::new(),
+        };
+        let file_preset = match table.get("preset") {
+            Some(v) => Some(
+                v.clone()
+                    .try_into::<Preset>()
+                    .map_err(|_| ConfigError::Invalid {
+                        param: "preset".into(),
+                        value: v.to_string(),
+                        allowed: "one of \"small\", \"paper\", \"million\"".into(),
+                    })?,
+            ),
+            None => None,
+        };
+        let preset = cli.preset.or(file_preset).unwrap_or(Preset::Small);
+        let mut merged = match toml::Value::try_from(preset.config()) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => unreachable!("a Config serialises to a TOML table"),
+        };
+        let source = file.map(|f| f.0).unwrap_or("defaults");
+        check_keys(source, "", &merged, &table)?;
+        merge(&mut merged, table);
+        let mut config: Config =
+            toml::Value::Table(merged)
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    file: source.to_string(),
+                    message: one_line(e.message()),
+                })?;
+        config.preset = preset;
+        if let Some(seed) = cli.seed {
+            config.seed = seed;
+        }
+        if let Some(threads) = cli.threads {
+            config.threads = threads;
+        }
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks every value against its allowed range; the error names the parameter.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let s = &self.sample;
+        positive("sample.r_min_m", s.r_min_m)?;
+        range(
+            "sample.radius_ratio",
+            s.radius_ratio,
+            1.0,
+            false,
+            1e3,
+            true,
+            "(1, 1000]",
+        )?;
+        range(
+            "sample.mean_radius_rmin",
+            s.mean_radius_rmin,
+            1.0,
+            true,
+            s.radius_ratio,
+            true,
+            "[1, sample.radius_ratio]",
+        )?;
+        range("sample.sigma_r", s.sigma_r, 0.0, false, 5.0, true, "(0, 5]")?;
+        let r_max = s.radius_ratio;
+        let min_d = 4.0 * r_max;
+        range(
+            "sample.diameter_rmin",
+            s.diameter_rmin,
+            min_d,
+            true,
+            1e5,
+            true,
+            &format!("[4 R_max = {min_d}, 1e5]"),
+        )?;
+        range(
+            "sample.height_rmin",
+            s.height_rmin,
+            min_d,
+            true,
+            1e5,
+            true,
+            &format!("[4 R_max = {min_d}, 1e5]"),
+        )?;
+        range(
+            "sample.contact_gap_tol",
+            s.contact_gap_tol,
+            0.0,
+            true,
+            1.0,
+            true,
+            "[0, 1]",
+        )?;
+
+        let d = &self.sedimentation;
+        positive("sedimentation.stiffness", d.stiffness)?;
+        range(
+            "sedimentation.poisson",
+            d.poisson,
+            -1.0,
+            false,
+            0.5,
+            false,
+            "(-1, 0.5)",
+        )?;
+        range(
+            "sedimentation.damping",
+            d.damping,
+            0.0,
+            true,
+            10.0,
+            true,
+            "[0, 10]",
+        )?;
+        range(
+            "sedimentation.contact_drag",
+            d.contact_drag,
+            0.0,
+            true,
+            100.0,
+            true,
+            "[0, 100]",
+        )?;
+        positive("sedimentation.wall_stiffness", d.wall_stiffness)?;
+        range(
+            "sedimentation.wall_damping_ratio",
+            d.wall_damping_ratio,
+            0.0,
+            true,
+            10.0,
+            true,
+            "[0, 10]",
+        )?;
+        range(
+            "sedimentation.kinetic_threshold",
+            d.kinetic_threshold,
+            0.0,
+            false,
+            1.0,
+            true,
+            "(0, 1]",
+        )?;
+        range(
+            "sedimentation.force_threshold",
+            d.force_threshold,
+            0.0,
+            false,
+            1.0,
+            true,
+            "(0, 1]",
+        )?;
+        range(
+            "sedimentation.steps_per_contact",
+            d.steps_per_contact,
+            5.0,
+            true,
+            1e4,
+            true,
+            "[5, 10000]",
+        )?;
+        if d.max_steps_per_grain == 0 {
+            return Err(ConfigError::Invalid {
+                param: "sedimentation.max_steps_per_grain".into(),
+                value: "0".into(),
+                allowed: "≥ 1".into(),
+            });
+        }
+        range(
+            "sedimentation.release_height_radii",
+            d.release_height_radii,
+            0.0,
+            true,
+            100.0,
+            true,
+            "[0, 100]",
+        )?;
+
+        let m = &self.material;
+        positive("material.beam_youngs_modulus_pa", m.beam_youngs_modulus_pa)?;
+        range(
+            "material.beam_poisson",
+            m.beam_poisson,
+            -1.0,
+            false,
+            0.5,
+            false,
+            "(-1, 0.5)",
+        )?;
+        positive(
+            "material.particle_youngs_modulus_pa",
+            m.particle_youngs_modulus_pa,
+        )?;
+        range(
+            "material.particle_poisson",
+            m.particle_poisson,
+            -1.0,
+            false,
+            0.5,
+            false,
+            "(-1, 0.5)",
+        )?;
+        positive("material.density_kg_m3", m.density_kg_m3)?;
+        range(
+            "material.friction",
+            m.friction,
+            0.0,
+            true,
+            100.0,
+            true,
+            "[0, 100]",
+        )?;
+        if self.threads > 1024 {
+            return Err(ConfigError::Invalid {
+                param: "threads".into(),
+                value: self.threads.to_string(),
+                allowed: "[0, 1024] (0 = one per core)".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// The configuration as TOML text (what `--config` accepts).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("a Config serialises to TOML")
+    }
+}
+
+/// Rejects keys of `file` that the configuration does not have, and values whose type differs
+/// from the parameter's, naming the full key (`sample.sigma_r`).
+fn check_keys(
+    source: &str,
+    prefix: &str,
+    reference: &toml::Table,
+    file: &toml::Table,
+) -> Result<(), ConfigError> {
+    for (key, value) in file {
+        let path = format!("{prefix}{key}");
+        let Some(expected) = reference.get(key) else {
+            let known: Vec<&str> = reference.keys().map(|k| k.as_str()).collect();
+            return Err(ConfigError::UnknownKey {
+                file: source.to_string(),
+                key: path,
+                known: known.join(", "),
+            });
+        };
+        match (expected, value) {
+            (toml::Value::Table(r), toml::Value::Table(f)) => {
+                check_keys(source, &format!("{path}."), r, f)?
+            }
+            (toml::Value::Float(_), toml::Value::Integer(_)) => {}
+            (e, v) if e.type_str() == v.type_str() => {}
+            (e, v) => {
+                return Err(ConfigError::WrongType {
+                    file: source.to_string(),
+                    key: path,
+                    expected: e.type_str().to_string(),
+                    found: v.to_string(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Lays `over` onto `base`, key by key, descending into tables.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(key, v);
+            }
+        }
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+fn positive(param: &str, v: f64) -> Result<(), ConfigError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid {
+            param: param.into(),
+            value: v.to_string(),
+            allowed: "a finite number > 0".into(),
+        })
+    }
+}
+
+fn range(
+    param: &str,
+    v: f64,
+    lo: f64,
+    lo_closed: bool,
+    hi: f64,
+    hi_closed: bool,
+    allowed: &str,
+) -> Result<(), ConfigError> {
+    let above = if lo_closed { v >= lo } else { v > lo };
+    let below = if hi_closed { v <= hi } else { v < hi };
+    if v.is_finite() && above && below {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid {
+            param: param.into(),
+            value: v.to_string(),
+            allowed: allowed.into(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cli_beats_file_beats_preset() {
+        let file = "preset = \"paper\"\nseed = 7\n[sample]\nsigma_r = 0.75\n";
+        let cli = Overrides {
+            preset: None,
+            seed: Some(9),
+            threads: None,
+        };
+        let c = Config::resolve(Some(("f.toml", file)), &cli).unwrap();
+        assert_eq!(c.preset, Preset::Paper);
+        assert_eq!(c.seed, 9);
+        assert_eq!(c.sample.sigma_r, 0.75);
+        assert_eq!(c.sample.diameter_rmin, PAPER_DIAMETER_RMIN);
+        let cli = Overrides {
+            preset: Some(Preset::Small),
+            ..Default::default()
+        };
+        let c = Config::resolve(Some(("f.toml", file)), &cli).unwrap();
+        assert_eq!(c.sample.diameter_rmin, PAPER_DIAMETER_RMIN / 2.0);
+        assert_eq!(c.seed, 7);
+    }
+
+    #[test]
+    fn every_preset_round_trips_through_toml() {
+        for p in [Preset::Small, Preset::Paper, Preset::Million] {
+            let c = p.config();
+            c.validate().unwrap();
+            let back = Config::resolve(Some(("x", &c.to_toml())), &Overrides::default()).unwrap();
+            assert_eq!(back, c);
+        }
+    }
+}

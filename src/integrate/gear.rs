@@ -1,0 +1,95 @@
+//! Gear predictor–corrector for one body's translation (see the module above).
+
+use nalgebra::Vector3;
+
+/// Corrector weights of the four-value Gear scheme for second-order equations.
+pub const GEAR_C: [f64; 4] = [1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0];
+
+/// Scaled derivatives of a position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GearState {
+    /// Position `r`.
+    pub x0: Vector3<f64>,
+    /// `Δt ṙ`.
+    pub x1: Vector3<f64>,
+    /// `Δt²/2 r̈`.
+    pub x2: Vector3<f64>,
+    /// `Δt³/6 r⃛`.
+    pub x3: Vector3<f64>,
+}
+
+impl GearState {
+    /// A body at `r` moving with velocity `v` and acceleration `a`, for time step `dt`.
+    pub fn new(r: Vector3<f64>, v: Vector3<f64>, a: Vector3<f64>, dt: f64) -> Self {
+        GearState {
+            x0: r,
+            x1: v * dt,
+            x2: a * (0.5 * dt * dt),
+            x3: Vector3::zeros(),
+        }
+    }
+
+    /// The predictor: a Taylor step of the scaled derivatives.
+    #[inline]
+    pub fn predict(&mut self) {
+        self.x0 += self.x1 + self.x2 + self.x3;
+        self.x1 += 2.0 * self.x2 + 3.0 * self.x3;
+        self.x2 += 3.0 * self.x3;
+    }
+
+    /// The corrector, from the acceleration evaluated at the predicted state.
+    #[inline]
+    pub fn correct(&mut self, a_new: Vector3<f64>, dt: f64) {
+        let delta = a_new * (0.5 * dt * dt) - self.x2;
+        self.x0 += GEAR_C[0] * delta;
+        self.x1 += GEAR_C[1] * delta;
+        self.x2 += GEAR_C[2] * delta;
+        self.x3 += GEAR_C[3] * delta;
+    }
+
+    /// Velocity `ṙ`.
+    #[inline]
+    pub fn velocity(&self, dt: f64) -> Vector3<f64> {
+        self.x1 / dt
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Harmonic oscillator `ẍ = -ω² x`, `x(0) = 1`: after one period the Gear scheme with
+    /// 200 steps per period returns to `x = 1` within 1e-6 and keeps the energy within 1e-6.
+    #[test]
+    fn harmonic_oscillator_period() {
+        let omega = 2.0;
+        let period = 2.0 * std::f64::consts::PI / omega;
+        let n = 200;
+        let dt = period / n as f64;
+        let r0 = Vector3::new(1.0, 0.0, 0.0);
+        let mut s = GearState::new(r0, Vector3::zeros(), -omega * omega * r0, dt);
+        for _ in 0..n {
+            s.predict();
+            let a = -omega * omega * s.x0;
+            s.correct(a, dt);
+        }
+        assert!((s.x0.x - 1.0).abs() < 1e-6, "x(T) = {}", s.x0.x);
+        let v = s.velocity(dt).x;
+        let e = 0.5 * v * v + 0.5 * omega * omega * s.x0.x * s.x0.x;
+        assert!((e - 0.5 * omega * omega).abs() < 1e-6 * e);
+    }
+
+    /// Constant acceleration is integrated exactly: `x = a t²/2`.
+    #[test]
+    fn free_fall_is_exact() {
+        let dt = 0.01;
+        let g = Vector3::new(0.0, 0.0, -9.81);
+        let mut s = GearState::new(Vector3::zeros(), Vector3::zeros(), g, dt);
+        for _ in 0..100 {
+            s.predict();
+            s.correct(g, dt);
+        }
+        assert!((s.x0.z - 0.5 * -9.81).abs() < 1e-12);
+        assert!((s.velocity(dt).z + 9.81).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,180 @@
+//! Files: the packing table and its metadata. Every file is written to a temporary name
+//! beside its destination and renamed into place when complete, so an interrupted or failed
+//! write never leaves half a file, and never replaces an earlier result with one.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use crate::error::{Error, Result};
+use crate::sample::{Packing, PackingStats, SedimentationReport};
+
+/// Header of `packing.csv`: one grain a row, lengths in metres.
+pub const PACKING_HEADER: &str = "id,x,y,z,radius";
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Creates `dir` (and its parents) if needed and checks that files can be written in it.
+pub fn prepare_out_dir(dir: &Path) -> Result<()> {
+    fs::create_dir_all(dir).map_err(|e| io_err(dir, format!("cannot create directory: {e}")))?;
+    let probe = dir.join(".crackle-write-test");
+    fs::write(&probe, b"").map_err(|e| io_err(dir, format!("directory is not writable: {e}")))?;
+    let _ = fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = temp_name(path);
+    let result = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        io_err(path, format!("cannot write: {e}"))
+    })
+}
+
+fn temp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// `packing.csv`: `id,x,y,z,radius`, metres, shortest round-trip decimal form of each `f64`
+/// (so reading it back gives the same bits).
+pub fn packing_csv(packing: &Packing) -> String {
+    let mut s = String::with_capacity(packing.len() * 100);
+    s.push_str(PACKING_HEADER);
+    s.push('\n');
+    for (i, (p, r)) in packing.positions.iter().zip(&packing.radii).enumerate() {
+        s.push_str(&format!("{i},{},{},{},{}\n", p.x, p.y, p.z, r));
+    }
+    s
+}
+
+/// Metadata of a sample: what `packing.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct PackingMeta<'a> {
+    /// crackle's version.
+    pub crackle_version: &'static str,
+    /// Seed of the sample.
+    pub seed: u64,
+    /// Preset the configuration started from.
+    pub preset: &'static str,
+    /// Length unit of the `_rmin` values, metres.
+    pub r_min_m: f64,
+    /// Cylinder diameter, metres.
+    pub diameter_m: f64,
+    /// Cylinder height, metres.
+    pub height_m: f64,
+    /// `σ_R` of the radius distribution.
+    pub sigma_r: f64,
+    /// Wall-clock seconds the sample took.
+    pub wall_secs: f64,
+    /// The statistics (flattened into the top level).
+    #[serde(flatten)]
+    pub stats: &'a PackingStats,
+    /// What the sedimentation did.
+    pub sedimentation: &'a SedimentationReport,
+}
+
+/// Writes `DIR/packing.csv` and `DIR/packing.json`.
+pub fn write_packing(dir: &Path, packing: &Packing, meta: &PackingMeta) -> Result<()> {
+    prepare_out_dir(dir)?;
+    let json = serde_json::to_string_pretty(meta).expect("metadata serialises");
+    write_atomic(&dir.join("packing.csv"), packing_csv(packing).as_bytes())?;
+    write_atomic(&dir.join("packing.json"), format!("{json}\n").as_bytes())
+}
+
+/// Reads a packing back from `DIR/packing.csv` and the cylinder from `DIR/packing.json`.
+pub fn read_packing(dir: &Path) -> Result<Packing> {
+    let json_path = dir.join("packing.json");
+    let text = fs::read_to_string(&json_path).map_err(|e| io_err(&json_path, e))?;
+    let meta: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Format {
+        path: json_path.clone(),
+        message: format!("not valid JSON: {e}"),
+    })?;
+    let num = |key: &str| -> Result<f64> {
+        meta.get(key)
+            .and_then(|v| v.as_f64())
+            .filter(|v| v.is_finite() && *v > 0.0)
+            .ok_or_else(|| Error::Format {
+                path: json_path.clone(),
+                message: format!("key `{key}`: expected a positive number"),
+            })
+    };
+    let (diameter_m, height_m, r_min_m) = (num("diameter_m")?, num("height_m")?, num("r_min_m")?);
+
+    let csv_path = dir.join("packing.csv");
+    let mut reader = csv::Reader::from_path(&csv_path).map_err(|e| io_err(&csv_path, e))?;
+    let header = reader.headers().map_err(|e| io_err(&csv_path, e))?.clone();
+    if header.iter().collect::<Vec<_>>().join(",") != PACKING_HEADER {
+        return Err(Error::Format {
+            path: csv_path,
+            message: format!("header must be `{PACKING_HEADER}`"),
+        });
+    }
+    let mut packing = Packing {
+        positions: Vec::new(),
+        radii: Vec::new(),
+        diameter_m,
+        height_m,
+        r_min_m,
+    };
+    for (row, record) in reader.records().enumerate() {
+        let line = row + 2;
+        let record = record.map_err(|e| Error::Format {
+            path: csv_path.clone(),
+            message: format!("line {line}: {e}"),
+        })?;
+        let field = |k: usize| -> Result<f64> {
+            let name = header.get(k).unwrap_or("?");
+            record
+                .get(k)
+                .and_then(|s| s.trim().parse::<f64>().ok())
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| Error::Format {
+                    path: csv_path.clone(),
+                    message: format!("line {line}: column `{name}`: expected a finite number"),
+                })
+        };
+        if record.len() != 5 {
+            return Err(Error::Format {
+                path: csv_path.clone(),
+                message: format!("line {line}: expected 5 columns, found {}", record.len()),
+            });
+        }
+        let r = field(4)?;
+        if r <= 0.0 {
+            return Err(Error::Format {
+                path: csv_path.clone(),
+                message: format!("line {line}: column `radius`: expected a positive radius"),
+            });
+        }
+        packing
+            .positions
+            .push(Vector3::new(field(1)?, field(2)?, field(3)?));
+        packing.radii.push(r);
+    }
+    if packing.is_empty() {
+        return Err(Error::Format {
+            path: csv_path,
+            message: "no grains".into(),
+        });
+    }
+    Ok(packing)
+}

@@ -1,0 +1,22 @@
+//! # crackle
+//!
+//! A discrete element simulator of porous sedimentary rock failing under uniaxial
+//! compression, after Kun, Varga, Lennartz-Sassinek & Main, "Approach to failure in porous
+//! granular materials under compression", PRE 88, 062207 (2013).
+//!
+//! The flow: `sample` (sequential sedimentation) → bonds → simulation → bursts → analysis →
+//! outputs. Physics modules take and return plain data; [`io`] and the command line are the
+//! outer ring that touches files, and telemetry is the only place that will know Rerun.
+
+#![warn(missing_docs)]
+
+pub mod analysis;
+pub mod config;
+pub mod error;
+pub mod integrate;
+pub mod io;
+pub mod progress;
+pub mod sample;
+
+pub use config::{Config, Overrides, Preset};
+pub use error::{ConfigError, Error, Result};

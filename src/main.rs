@@ -1,0 +1,25 @@
+//! The `crackle` command: parse, run, and turn the result into an exit code
+//! (0 success, 2 bad input, 1 anything else).
+
+mod cli;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match cli::main() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("crackle: error: {}", one_line(&format!("{e:#}")));
+            let bad_input = e
+                .downcast_ref::<crackle::Error>()
+                .map(|e| e.is_bad_input())
+                .or_else(|| e.downcast_ref::<crackle::ConfigError>().map(|_| true))
+                .unwrap_or(false);
+            ExitCode::from(if bad_input { 2 } else { 1 })
+        }
+    }
+}
+
+fn one_line(s: &str) -> String {
+    s.split_whitespace().collect::<Vec<_>>().join(" ")
+}

@@ -1,0 +1,128 @@
+//! `crackle sample --out DIR` writes the documented files (docs/outputs.md): `packing.csv`
+//! with the header `id,x,y,z,radius` and one grain a row, and `packing.json` with the keys
+//! the documentation lists and a grain count equal to the table's rows. Bad input exits with
+//! code 2, one line on stderr naming the problem, and leaves nothing behind.
+
+use std::path::Path;
+use std::process::Command;
+
+mod common;
+
+fn crackle() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_crackle"))
+}
+
+/// A cylinder a quarter of the paper's height and diameter (≈ 300 grains): enough for the
+/// files, quick to make.
+const TINY: &str = "[sample]\ndiameter_rmin = 120.0\nheight_rmin = 250.0\n";
+
+#[test]
+fn sample_writes_the_documented_files() {
+    let dir = common::temp_dir("cli-sample");
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let out = dir.join("out");
+    let status = crackle()
+        .args(["sample", "--quiet", "--seed", "3", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let csv = std::fs::read_to_string(out.join("packing.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("id,x,y,z,radius"));
+    let rows: Vec<&str> = lines.collect();
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("packing.json")).unwrap()).unwrap();
+    for key in [
+        "particles",
+        "mean_radius_rmin",
+        "mean_contacts",
+        "packing_fraction",
+        "sigma_r",
+        "seed",
+        "wall_secs",
+        "radius_histogram",
+        "radius_vs_height",
+        "contact_histogram",
+        "contacts_vs_height",
+        "crackle_version",
+    ] {
+        assert!(json.get(key).is_some(), "packing.json lacks `{key}`");
+    }
+    assert_eq!(json["particles"].as_u64().unwrap() as usize, rows.len());
+    assert_eq!(json["seed"].as_u64(), Some(3));
+    // Radii in metres: between R_min = 1e-5 m and R_max = 2e-4 m.
+    for row in &rows {
+        let r: f64 = row.rsplit(',').next().unwrap().parse().unwrap();
+        assert!((1e-5..=2e-4).contains(&r), "radius {r}");
+    }
+    // Nothing temporary is left beside the results.
+    let names: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn assert_bad_input(args: &[&str], expect: &str, out: &Path) {
+    let o = crackle().args(args).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{args:?}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains(expect), "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!out.exists(), "{args:?} left {out:?} behind");
+}
+
+#[test]
+fn bad_input_exits_2_with_one_line_and_writes_nothing() {
+    let dir = common::temp_dir("cli-bad");
+    let out = dir.join("out");
+    let out_s = out.to_str().unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[sample]\nradius_ratio = 0.5\n").unwrap();
+    assert_bad_input(
+        &["sample", "--config", bad.to_str().unwrap(), "--out", out_s],
+        "sample.radius_ratio",
+        &out,
+    );
+    let unknown = dir.join("unknown.toml");
+    std::fs::write(&unknown, "[sample]\nradius = 3\n").unwrap();
+    assert_bad_input(
+        &[
+            "sample",
+            "--config",
+            unknown.to_str().unwrap(),
+            "--out",
+            out_s,
+        ],
+        "sample.radius",
+        &out,
+    );
+    let missing = dir.join("missing.toml");
+    assert_bad_input(
+        &[
+            "sample",
+            "--config",
+            missing.to_str().unwrap(),
+            "--out",
+            out_s,
+        ],
+        "missing.toml",
+        &out,
+    );
+    // A file where the output directory should be.
+    let blocker = dir.join("blocker");
+    std::fs::write(&blocker, "").unwrap();
+    let inside = blocker.join("out");
+    assert_bad_input(
+        &["sample", "--out", inside.to_str().unwrap()],
+        "blocker",
+        &inside,
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

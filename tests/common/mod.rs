@@ -1,0 +1,27 @@
+//! Shared fixtures: the `small` preset's sample, built once per test binary.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use crackle::sample::{Packing, PackingStats, packing_stats, sediment};
+use crackle::{Config, Preset};
+
+/// The `small` preset with the default seed: its packing, statistics and configuration.
+pub fn small() -> &'static (Packing, PackingStats, Config) {
+    static SMALL: OnceLock<(Packing, PackingStats, Config)> = OnceLock::new();
+    SMALL.get_or_init(|| {
+        let config = Preset::Small.config();
+        let (packing, _) = sediment(&config, &mut crackle::progress::Silent);
+        let stats = packing_stats(&packing, &config);
+        (packing, stats, config)
+    })
+}
+
+/// A fresh, empty temporary directory for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("crackle-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}

@@ -1,0 +1,76 @@
+//! Bad configuration values are rejected up front with an error that names the parameter and
+//! its allowed range: zero or negative sizes, `R_max ≤ R_min`, a cylinder smaller than a
+//! grain, NaN, unknown keys and wrong types.
+
+use crackle::{Config, Overrides};
+
+fn error_of(toml: &str) -> String {
+    match Config::resolve(Some(("bad.toml", toml)), &Overrides::default()) {
+        Ok(_) => panic!("accepted: {toml}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn out_of_range_values_name_the_parameter() {
+    let cases = [
+        ("[sample]\nr_min_m = -1e-5", "sample.r_min_m"),
+        ("[sample]\nr_min_m = 0.0", "sample.r_min_m"),
+        ("[sample]\nradius_ratio = 1.0", "sample.radius_ratio"),
+        ("[sample]\nradius_ratio = 0.5", "sample.radius_ratio"),
+        ("[sample]\nsigma_r = 0.0", "sample.sigma_r"),
+        ("[sample]\nsigma_r = nan", "sample.sigma_r"),
+        ("[sample]\ndiameter_rmin = 30.0", "sample.diameter_rmin"),
+        ("[sample]\nheight_rmin = -5.0", "sample.height_rmin"),
+        (
+            "[sample]\nmean_radius_rmin = 25.0",
+            "sample.mean_radius_rmin",
+        ),
+        (
+            "[sedimentation]\nstiffness = inf",
+            "sedimentation.stiffness",
+        ),
+        (
+            "[sedimentation]\nmax_steps_per_grain = 0",
+            "sedimentation.max_steps_per_grain",
+        ),
+        ("[material]\nbeam_poisson = 0.5", "material.beam_poisson"),
+        (
+            "[material]\ndensity_kg_m3 = -3000.0",
+            "material.density_kg_m3",
+        ),
+    ];
+    for (toml, param) in cases {
+        let e = error_of(toml);
+        assert!(e.contains(param), "`{toml}` gave `{e}`");
+        assert!(
+            e.contains("allowed"),
+            "`{toml}` gave `{e}` (no allowed range)"
+        );
+        assert!(!e.contains('\n'), "error is not one line: {e}");
+    }
+}
+
+#[test]
+fn unknown_keys_and_wrong_types_are_rejected_by_name() {
+    let e = error_of("[sample]\nsigma = 0.7");
+    assert!(e.contains("sample.sigma") && e.contains("unknown"), "{e}");
+    let e = error_of("particles = 5");
+    assert!(e.contains("particles") && e.contains("unknown"), "{e}");
+    let e = error_of("[sample]\nsigma_r = \"wide\"");
+    assert!(e.contains("sample.sigma_r") && e.contains("float"), "{e}");
+    let e = error_of("preset = \"huge\"");
+    assert!(e.contains("preset"), "{e}");
+    let e = error_of("[sample\nsigma_r = 0.7");
+    assert!(e.starts_with("bad.toml"), "{e}");
+}
+
+#[test]
+fn integers_are_accepted_for_real_parameters() {
+    let c = Config::resolve(
+        Some(("ok.toml", "[sample]\nradius_ratio = 10")),
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert_eq!(c.sample.radius_ratio, 10.0);
+}
