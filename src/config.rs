@@ -161,13 +161,13 @@ pub struct SedimentationConfig {
     /// ... and the sum of forces on it is below this fraction of its weight `m g`.
     /// Dimensionless, default 0.05.
     pub force_threshold: f64,
-    /// Time steps per Hertz contact time (at the fastest impact possible). Default 30.
+    /// Time steps per Hertz contact time at the speed bound of the grain. Default 20.
     pub steps_per_contact: f64,
     /// A grain still moving after this many steps is stopped where it is (and counted).
     /// Default 200 000.
     pub max_steps_per_grain: u64,
-    /// Grains are released this far above the current top of the packing, in units of the
-    /// grain's radius. Default 1.
+    /// Grains are released this far above the point where they first touch the packing
+    /// (the top of the packing below them), in units of the grain's radius. Default 1.
     pub release_height_radii: f64,
 }
 
@@ -182,7 +182,7 @@ impl Default for SedimentationConfig {
             wall_damping_ratio: 0.5,
             kinetic_threshold: 1e-6,
             force_threshold: 0.05,
-            steps_per_contact: 30.0,
+            steps_per_contact: 20.0,
             max_steps_per_grain: 200_000,
             release_height_radii: 1.0,
         }

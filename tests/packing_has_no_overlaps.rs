@@ -1,4 +1,5 @@
-//! A sedimented packing (preset `small`) is a valid sample (model.md §1): no two grains
+//! A sedimented packing (preset `small`, and a wide flat cylinder filled in parallel
+//! batches) is a valid sample (model.md §1): no two grains
 //! overlap by more than 1e-9 R_min, every grain lies inside the cylinder, the radii keep the
 //! analytic density (KS at 1 %), and the packing is homogeneous — no size segregation with
 //! height (the mean radius of the bottom and top thirds within 10 % of each other) and the
@@ -8,10 +9,11 @@ mod common;
 
 #[test]
 fn no_overlaps_and_inside_the_cylinder() {
-    let (packing, _, _) = common::small();
-    let (overlap, out) = packing.worst_overlap_and_protrusion();
-    assert!(overlap <= 1e-9, "largest overlap {overlap} R_min");
-    assert!(out <= 1e-9, "largest protrusion {out} R_min");
+    for (packing, _, _) in [common::small(), common::wide()] {
+        let (overlap, out) = packing.worst_overlap_and_protrusion();
+        assert!(overlap <= 1e-9, "largest overlap {overlap} R_min");
+        assert!(out <= 1e-9, "largest protrusion {out} R_min");
+    }
 }
 
 #[test]

@@ -47,6 +47,14 @@ impl GearState {
         self.x3 += GEAR_C[3] * delta;
     }
 
+    /// Changes the time step by the factor `f` (`Δt → f Δt`): the scaled derivatives scale
+    /// as `f^k`.
+    pub fn rescale(&mut self, f: f64) {
+        self.x1 *= f;
+        self.x2 *= f * f;
+        self.x3 *= f * f * f;
+    }
+
     /// Velocity `ṙ`.
     #[inline]
     pub fn velocity(&self, dt: f64) -> Vector3<f64> {

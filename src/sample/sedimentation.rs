@@ -21,11 +21,15 @@
 //! when every column of the packing has grown `2 R_max` above `H0`; the sample is cut there,
 //! keeping the grains that lie wholly below `H0`.
 //!
+//! Grains are independent unless they meet, so they are followed in parallel batches with a
+//! deterministic commit (see [`sediment`]): the packing is the same for any thread count.
+//!
 //! Units: lengths in `R_min`, density 1, gravity 1, time in `√(R_min/g)` (see
 //! [`crate::config::SedimentationConfig`]); the result is scaled to metres.
 
 use nalgebra::Vector3;
 use rand::{Rng, RngExt, SeedableRng};
+use rayon::prelude::*;
 use serde::Serialize;
 
 use super::Packing;
@@ -49,6 +53,9 @@ pub struct SedimentationReport {
     /// Grains whose overlaps could not be removed along their contact force and that were
     /// lifted straight up instead.
     pub lifted: usize,
+    /// Grains of a parallel batch that came near a grain settled before them in the same
+    /// batch and were followed again against the updated packing.
+    pub refollowed: usize,
     /// Integration steps (including free-flight jumps) over all grains.
     pub total_steps: u64,
     /// Most steps taken by one grain.
@@ -85,7 +92,8 @@ struct GrainParams {
     c_wall: f64,
 }
 
-/// Builds the sample by sequential sedimentation, for the configuration's seed.
+/// Builds the sample by sequential sedimentation, for the configuration's seed. The
+/// packing depends on the configuration alone, not on the number of threads.
 pub fn sediment(config: &Config, progress: &mut dyn Progress) -> (Packing, SedimentationReport) {
     let s = &config.sample;
     let d = &config.sedimentation;
@@ -102,20 +110,26 @@ pub fn sediment(config: &Config, progress: &mut dyn Progress) -> (Packing, Sedim
     let mut rad: Vec<f64> = Vec::new();
     let mut report = SedimentationReport::default();
 
-    // Filling stops when every column whose centre lies within `D0/2 − R_max` of the axis
-    // has grains reaching `H0 + 2 R_max`.
-    let columns = Columns::new(half, r_max, h0 + 2.0 * r_max);
+    // Filling stops when the packing's surface lies `R_max` above `H0` along every vertical
+    // line of a grid `R_max/2` apart within `D0/2 − R_max` of the axis.
+    let columns = Columns::new(half, r_max, h0 + r_max);
     let mut columns = columns;
     let hertz = 2.0 * d.stiffness / (3.0 * (1.0 - d.poisson * d.poisson));
-    let mut top: f64 = 0.0;
 
+    // Grains are dropped in batches of a fixed size that depends only on the cylinder's
+    // cross-section (never on the thread count). All grains of a batch are followed in
+    // parallel against the packing as it stood before the batch; they are then committed in
+    // order, and a grain whose path came near a grain committed before it in the same batch
+    // is followed again, alone, against the packing as it now is. So every grain settles on
+    // all grains before it that it could have felt, and the result is the same for any
+    // number of threads.
+    let area = std::f64::consts::PI * half * half;
+    let batch = ((area / BATCH_AREA_RMIN2) as usize).clamp(1, 64);
     progress.start("sedimentation", 1000);
-    while !columns.full() {
-        let r = dist.sample(&mut rng);
-        let (x, y) = lateral_position(&mut rng, half - r);
+    let grain_params = |r: f64| {
         let m = 4.0 / 3.0 * std::f64::consts::PI * r * r * r;
         let k_wall = d.wall_stiffness * r;
-        let params = GrainParams {
+        GrainParams {
             r,
             m,
             hertz,
@@ -123,34 +137,61 @@ pub fn sediment(config: &Config, progress: &mut dyn Progress) -> (Packing, Sedim
             k_floor: hertz * r.sqrt(),
             k_wall,
             c_wall: 2.0 * d.wall_damping_ratio * (k_wall * m).sqrt(),
-        };
-        let world = World {
-            pos: &pos,
-            rad: &rad,
-            grid: &grid,
-            half_width: half,
-            r_max,
-        };
-        let z_release = top + r + d.release_height_radii * r;
-        let (mut p, steps, forced) = settle(&world, &params, config, x, y, z_release, skin);
-        let lifted = remove_overlaps(&world, &params, &mut p);
-        report.dropped += 1;
-        report.total_steps += steps;
-        report.max_steps_one_grain = report.max_steps_one_grain.max(steps);
-        report.forced_stops += forced as usize;
-        report.lifted += lifted as usize;
-
-        top = top.max(p.z + r);
-        columns.add(p, r);
-        grid.insert(pos.len() as u32, [p.x, p.y, p.z]);
-        pos.push(p);
-        rad.push(r);
-        if pos.len() % 64 == 0 {
-            progress.set(
-                (columns.progress() * 1000.0) as u64,
-                &format!("{} grains", pos.len()),
-            );
         }
+    };
+    while !columns.full() {
+        let drops: Vec<(f64, f64, f64)> = (0..batch)
+            .map(|_| {
+                let r = dist.sample(&mut rng);
+                let (x, y) = lateral_position(&mut rng, half - r);
+                (r, x, y)
+            })
+            .collect();
+        let batch_start = pos.len();
+        let results: Vec<Settled> = {
+            let world = World {
+                pos: &pos,
+                rad: &rad,
+                grid: &grid,
+                half_width: half,
+                r_max,
+            };
+            drops
+                .par_iter()
+                .map(|&(r, x, y)| drop_grain(&world, &grain_params(r), config, x, y, skin))
+                .collect()
+        };
+        for (k, (settled, &(r, x, y))) in results.into_iter().zip(&drops).enumerate() {
+            let conflict = k > 0
+                && (batch_start..pos.len()).any(|j| settled.near_path(pos[j], rad[j], r + skin));
+            let settled = if conflict {
+                report.refollowed += 1;
+                let world = World {
+                    pos: &pos,
+                    rad: &rad,
+                    grid: &grid,
+                    half_width: half,
+                    r_max,
+                };
+                drop_grain(&world, &grain_params(r), config, x, y, skin)
+            } else {
+                settled
+            };
+            let p = settled.position;
+            report.dropped += 1;
+            report.total_steps += settled.steps;
+            report.max_steps_one_grain = report.max_steps_one_grain.max(settled.steps);
+            report.forced_stops += settled.forced as usize;
+            report.lifted += settled.lifted as usize;
+            columns.add(p, r);
+            grid.insert(pos.len() as u32, [p.x, p.y, p.z]);
+            pos.push(p);
+            rad.push(r);
+        }
+        progress.set(
+            (columns.progress() * 1000.0) as u64,
+            &format!("{} grains", pos.len()),
+        );
     }
     progress.finish();
 
@@ -185,23 +226,46 @@ fn lateral_position<R: Rng>(rng: &mut R, r_disk: f64) -> (f64, f64) {
     }
 }
 
-/// Drops one grain released at height `z_release` above `(x, y)` and follows it until it is
-/// at rest. Returns its position, the steps taken, and whether it had to be stopped.
-fn settle(
-    w: &World,
-    g: &GrainParams,
-    config: &Config,
-    x: f64,
-    y: f64,
-    z_release: f64,
-    skin: f64,
-) -> (Vector3<f64>, u64, bool) {
+/// One grain dropped and come to rest.
+struct Settled {
+    position: Vector3<f64>,
+    steps: u64,
+    forced: bool,
+    lifted: bool,
+    /// Bounding box of everything the grain's centre passed through, release point included.
+    path_lo: Vector3<f64>,
+    path_hi: Vector3<f64>,
+}
+
+impl Settled {
+    /// Whether a grain at `p` with radius `r` lies within `reach` (plus `r`) of the path: such
+    /// a grain could have changed what this one felt or listed.
+    fn near_path(&self, p: Vector3<f64>, r: f64, reach: f64) -> bool {
+        // Neighbour lists reach `R_i + R_j + skin` from any point of the path.
+        let margin = reach + r + 1e-9;
+        (0..3).all(|k| p[k] > self.path_lo[k] - margin && p[k] < self.path_hi[k] + margin)
+    }
+}
+
+/// Drops a grain above `(x, y)`, follows it to rest and removes its overlaps.
+fn drop_grain(w: &World, g: &GrainParams, config: &Config, x: f64, y: f64, skin: f64) -> Settled {
+    let mut s = settle(w, g, config, x, y, skin);
+    s.lifted = remove_overlaps(w, g, &mut s.position);
+    s.path_lo = s.path_lo.inf(&s.position);
+    s.path_hi = s.path_hi.sup(&s.position);
+    s
+}
+
+/// Follows one grain released above `(x, y)`, `release_height_radii` radii above the point
+/// where it first touches the packing, until it is at rest.
+fn settle(w: &World, g: &GrainParams, config: &Config, x: f64, y: f64, skin: f64) -> Settled {
     let d = &config.sedimentation;
     let r = g.r;
     let gravity = Vector3::new(0.0, 0.0, -1.0);
 
     // Vertical free fall to the first contact, done exactly.
     let mut z_touch = r;
+    let fall = config.sedimentation.release_height_radii * r;
     w.grid.for_each_in_column_downward(x, y, |j, layer_top| {
         if layer_top + r + w.r_max < z_touch {
             return false;
@@ -215,19 +279,23 @@ fn settle(
         }
         true
     });
-    let z_touch = z_touch.min(z_release);
-    let v_touch = (2.0 * (z_release - z_touch)).sqrt();
+    let z_release = z_touch + fall;
+    let v_touch = (2.0 * fall).sqrt();
 
-    // Time step: a fraction of the Hertz contact time at the fastest impact this grain can
-    // reach (falling from the release height to the floor) against the smallest grain,
-    // `t = 2.87 (m*²/(R* E*² v))^(1/5)` with the settled grain's mass infinite, and of the
-    // wall spring's half period.
-    let v_bound = (2.0 * (z_release - r)).sqrt().max(1e-3);
+    // Time step: a fraction of the Hertz contact time against the smallest grain,
+    // `t = 2.87 (m*²/(R* E*² v))^(1/5)` with the settled grain's mass infinite, at a speed
+    // bound `v_cap` (and of the wall spring's half period). The bound starts at the speed a
+    // grain reaches falling `2 R_max` below its first contact; should the grain ever move
+    // faster (dropping into a deep hole), the step is shortened and the Gear state rescaled.
     let r_star = r / (r + 1.0);
     let e_star = 0.75 * g.hertz; // k_p = (4/3) E* √R*
-    let t_hertz = 2.87 * (g.m * g.m / (r_star * e_star * e_star * v_bound)).powf(0.2);
     let t_wall = std::f64::consts::PI * (g.m / g.k_wall).sqrt();
-    let dt = t_hertz.min(t_wall) / d.steps_per_contact;
+    let step_for = |v_cap: f64| {
+        let t_hertz = 2.87 * (g.m * g.m / (r_star * e_star * e_star * v_cap)).powf(0.2);
+        t_hertz.min(t_wall) / d.steps_per_contact
+    };
+    let mut v_cap = (v_touch * v_touch + 4.0 * w.r_max).sqrt();
+    let mut dt = step_for(v_cap);
 
     let p0 = Vector3::new(x, y, z_touch);
     let mut state = GearState::new(p0, Vector3::new(0.0, 0.0, -v_touch), gravity, dt);
@@ -236,9 +304,22 @@ fn settle(
     build_neighbours(w, g, p0, skin, &mut nbs);
     let mut steps: u64 = 0;
     let mut gap = 0.0;
+    let mut lo = p0.inf(&Vector3::new(x, y, z_release));
+    let mut hi = p0.sup(&Vector3::new(x, y, z_release));
+    let done =
+        |p: Vector3<f64>, steps: u64, forced: bool, lo: Vector3<f64>, hi: Vector3<f64>| Settled {
+            position: p,
+            steps,
+            forced,
+            lifted: false,
+            path_lo: lo,
+            path_hi: hi,
+        };
     loop {
+        lo = lo.inf(&state.x0);
+        hi = hi.sup(&state.x0);
         if steps >= d.max_steps_per_grain {
-            return (state.x0, steps, true);
+            return done(state.x0, steps, true, lo, hi);
         }
         if (state.x0 - built_at).norm_squared() > 0.25 * skin * skin {
             built_at = state.x0;
@@ -247,12 +328,22 @@ fn settle(
         steps += 1;
         let v = state.velocity(dt);
         let speed = v.norm();
+        if speed > v_cap {
+            v_cap = 1.5 * speed;
+            let new_dt = step_for(v_cap);
+            state.rescale(new_dt / dt);
+            dt = new_dt;
+        }
         let step_move = speed * dt + 0.5 * dt * dt;
         if gap > 8.0 * step_move {
             // Free flight: an exact parabola over at most half the gap.
             let reach = 0.5 * gap;
             let tau = -speed + (speed * speed + 2.0 * reach).sqrt();
             let p = state.x0 + v * tau + gravity * (0.5 * tau * tau);
+            if v.z > 0.0 {
+                // The apex of the parabola may lie above both ends.
+                hi.z = hi.z.max(state.x0.z + 0.5 * v.z * v.z);
+            }
             state = GearState::new(p, v + gravity * tau, gravity, dt);
             let skin_left = skin - (p - built_at).norm();
             gap = min_gap(w, g, p, &nbs).min(skin_left);
@@ -272,7 +363,7 @@ fn settle(
             let v = state.velocity(dt);
             let kinetic = 0.5 * g.m * v.norm_squared();
             if kinetic < d.kinetic_threshold * g.m * r && total.norm() < d.force_threshold * g.m {
-                return (state.x0, steps, false);
+                return done(state.x0, steps, false, lo, hi);
             }
         }
     }
@@ -550,6 +641,10 @@ fn least_displacement(constraints: &[(Vector3<f64>, f64)]) -> Option<Vector3<f64
     None
 }
 
+/// Cross-section (in `R_min²`) per grain of a parallel batch: large enough that grains of one
+/// batch seldom come near each other.
+const BATCH_AREA_RMIN2: f64 = 25_000.0;
+
 /// Largest overlap (in `R_min`) that overlap removal leaves: far below the 1e-9 `R_min`
 /// promised for a sample.
 const OVERLAP_TOL: f64 = 1e-11;
@@ -569,7 +664,7 @@ struct Columns {
 
 impl Columns {
     fn new(half: f64, r_max: f64, target: f64) -> Self {
-        let width = r_max;
+        let width = 0.5 * r_max;
         let n = ((2.0 * half) / width).ceil() as usize;
         let mut counted = vec![false; n * n];
         let mut below = 0;
@@ -596,19 +691,38 @@ impl Columns {
         }
     }
 
+    /// Raises the height map under the grain at `p`: every column whose centre line passes
+    /// through the grain now reaches at least the grain's upper surface there.
     fn add(&mut self, p: Vector3<f64>, r: f64) {
-        let ix = (((p.x + self.half) / self.width) as usize).min(self.n - 1);
-        let iy = (((p.y + self.half) / self.width) as usize).min(self.n - 1);
-        let i = iy * self.n + ix;
-        if !self.counted[i] {
+        let lo = |c: f64| (((c - r + self.half) / self.width - 0.5).ceil().max(0.0)) as usize;
+        let hi = |c: f64| {
+            ((((c + r + self.half) / self.width - 0.5).floor()) as isize).min(self.n as isize - 1)
+        };
+        let (x0, y0) = (lo(p.x), lo(p.y));
+        let (x1, y1) = (hi(p.x), hi(p.y));
+        if x1 < x0 as isize || y1 < y0 as isize {
             return;
         }
-        let old = self.height[i].min(self.target);
-        let new = (p.z + r).max(self.height[i]);
-        self.height[i] = new;
-        self.sum += new.min(self.target) - old;
-        if old < self.target && new >= self.target {
-            self.below -= 1;
+        for iy in y0..=y1 as usize {
+            for ix in x0..=x1 as usize {
+                let i = iy * self.n + ix;
+                if !self.counted[i] {
+                    continue;
+                }
+                let cx = -self.half + (ix as f64 + 0.5) * self.width;
+                let cy = -self.half + (iy as f64 + 0.5) * self.width;
+                let d2 = (p.x - cx).powi(2) + (p.y - cy).powi(2);
+                if d2 > r * r {
+                    continue;
+                }
+                let old = self.height[i].min(self.target);
+                let new = (p.z + (r * r - d2).sqrt()).max(self.height[i]);
+                self.height[i] = new;
+                self.sum += new.min(self.target) - old;
+                if old < self.target && new >= self.target {
+                    self.below -= 1;
+                }
+            }
         }
     }
 

@@ -18,6 +18,33 @@ pub fn small() -> &'static (Packing, PackingStats, Config) {
     })
 }
 
+/// A flat cylinder of the paper's diameter and 120 R_min high (≈ 2 300 grains): wide
+/// enough that grains are dropped in parallel batches of 6, so it exercises the ordered
+/// commit and the conflict re-runs.
+pub fn wide_config(seed: u64, threads: usize) -> Config {
+    let text = "preset = \"paper\"\n[sample]\nheight_rmin = 120.0\n";
+    Config::resolve(
+        Some(("wide.toml", text)),
+        &crackle::Overrides {
+            seed: Some(seed),
+            threads: Some(threads),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// The wide sample with the default seed, built once per test binary.
+pub fn wide() -> &'static (Packing, PackingStats, Config) {
+    static WIDE: OnceLock<(Packing, PackingStats, Config)> = OnceLock::new();
+    WIDE.get_or_init(|| {
+        let config = wide_config(1, 0);
+        let (packing, _) = sediment(&config, &mut crackle::progress::Silent);
+        let stats = packing_stats(&packing, &config);
+        (packing, stats, config)
+    })
+}
+
 /// A fresh, empty temporary directory for one test.
 pub fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("crackle-test-{name}-{}", std::process::id()));
