@@ -115,6 +115,12 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
         "missing.toml",
         &out,
     );
+    assert_bad_input(&["sample", "--seed", "abc", "--out", out_s], "--seed", &out);
+    assert_bad_input(
+        &["sample", "--preset", "huge", "--out", out_s],
+        "--preset",
+        &out,
+    );
     // A file where the output directory should be.
     let blocker = dir.join("blocker");
     std::fs::write(&blocker, "").unwrap();

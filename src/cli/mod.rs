@@ -89,7 +89,31 @@ struct ConfigArgs {
 
 /// Parses the command line and runs the command.
 pub fn main() -> Result<()> {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) {
+                e.exit();
+            }
+            // One line for bad usage, like every other bad input; `--help` has the rest.
+            let text = e.to_string();
+            let line = text
+                .lines()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("bad usage");
+            eprintln!(
+                "crackle: {} (see --help)",
+                line.trim_start_matches("error: ").trim()
+            );
+            std::process::exit(2);
+        }
+    };
     match cli.command {
         Command::Sample(args) => sample::run(args),
         Command::Bench(args) => bench::run(args),
