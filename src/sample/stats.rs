@@ -207,10 +207,10 @@ pub fn packing_stats(packing: &Packing, config: &Config) -> PackingStats {
 
     let profile = |values: &dyn Fn(usize) -> f64| {
         let dz = height / HEIGHT_BINS as f64;
-        let mut sum = vec![0.0; HEIGHT_BINS];
+        let mut sum = [0.0; HEIGHT_BINS];
         let mut grains = vec![0usize; HEIGHT_BINS];
-        for i in 0..n {
-            let b = ((z[i] / dz) as usize).min(HEIGHT_BINS - 1);
+        for (i, zi) in z.iter().enumerate() {
+            let b = ((zi / dz) as usize).min(HEIGHT_BINS - 1);
             sum[b] += values(i);
             grains[b] += 1;
         }
