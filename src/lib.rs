@@ -11,6 +11,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod bonds;
 pub mod config;
 pub mod error;
 pub mod integrate;

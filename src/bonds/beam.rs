@@ -1,0 +1,326 @@
+//! The 3D Euler–Bernoulli beam element that cements two grains (paper §II.B, Eqs. 5–8;
+//! model.md §2–§3), co-rotational.
+//!
+//! Each beam end carries a frame fixed in its grain's body, aligned with the beam at bonding.
+//! From the current chord `r_b − r_a` (length `L`, direction `x̂`) and the two grains'
+//! orientations the element reads off
+//! - the axial elongation `Δl = L − l0`;
+//! - the bending rotation of each end relative to the chord, `θ_a = x̂ × a_x`,
+//!   `θ_b = x̂ × b_x` (`a_x`, `b_x` the ends' beam axes; both vectors ⊥ `x̂`, two bending
+//!   components each);
+//! - the relative twist `φ = x̂ · ½ Σ_k a_k × b_k` of the two end frames about the chord.
+//!
+//! The section is circular, so both bending planes have the same `I` and the element can be
+//! written without choosing transverse axes: with `EI/l0`, the moments on the grains are
+//! `m_a = −(EI/l0)(4θ_a + 2θ_b) + (GJ/l0) φ x̂`, `m_b = −(EI/l0)(2θ_a + 4θ_b) − (GJ/l0) φ x̂`,
+//! the shear forces `f_b = x̂ × (m_a + m_b)^{bend} / L = −f_a` (which makes the element's
+//! torque balance exact, so angular momentum is conserved), and the axial force
+//! `f_b = −k Δl x̂ = −f_a`, `k = E_b S / l0`. These are the standard 12-DOF stiffness terms
+//! (`EA/L`; `12EI/L³, 6EI/L², 4EI/L, 2EI/L`; `GJ/L`) evaluated in the co-rotating frame, where
+//! the transverse end displacements vanish by construction; [`stiffness_matrix`] gives the
+//! same element linearised at the bonding configuration, for the implicit check.
+//!
+//! The stored energy `½ uᵀ K u` of the co-rotated deformation is
+//! `½ k Δl² + (EI/l0)(2|θ_a|² + 2 θ_a·θ_b + 2|θ_b|²) + ½ (GJ/l0) φ²`.
+//!
+//! Breaking (paper Eq. 8), for elongated beams only (`ε = Δl/l0 > 0`):
+//! `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th > 1`.
+
+use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
+use serde::Serialize;
+
+/// Cross-section and stiffness of one beam (model.md §2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamSection {
+    /// Length at bonding, m.
+    pub l0: f64,
+    /// Cross-section `S`, `1/S = 1/(πR_a²) + 1/(πR_b²)`, m².
+    pub area: f64,
+    /// Second moment of area `I = S²/(4π)`, m⁴.
+    pub inertia: f64,
+    /// Polar moment `J = 2I`, m⁴.
+    pub polar: f64,
+    /// Young's modulus `E_b`, Pa.
+    pub youngs: f64,
+    /// Shear modulus `G_b = E_b / (2(1+ν_b))`, Pa.
+    pub shear: f64,
+}
+
+impl BeamSection {
+    /// The section of a beam between grains of radii `r_a`, `r_b` whose centres are `l0`
+    /// apart, of a material with Young's modulus `youngs` and Poisson ratio `poisson`.
+    pub fn new(r_a: f64, r_b: f64, l0: f64, youngs: f64, poisson: f64) -> Self {
+        let pi = std::f64::consts::PI;
+        let area = 1.0 / (1.0 / (pi * r_a * r_a) + 1.0 / (pi * r_b * r_b));
+        let inertia = area * area / (4.0 * pi);
+        BeamSection {
+            l0,
+            area,
+            inertia,
+            polar: 2.0 * inertia,
+            youngs,
+            shear: youngs / (2.0 * (1.0 + poisson)),
+        }
+    }
+
+    /// Axial stiffness `k = E_b S / l0`, N/m.
+    pub fn axial_stiffness(&self) -> f64 {
+        self.youngs * self.area / self.l0
+    }
+
+    /// Bending stiffness `E_b I / l0`, N·m.
+    pub fn bending_stiffness(&self) -> f64 {
+        self.youngs * self.inertia / self.l0
+    }
+
+    /// Torsional stiffness `G_b J / l0`, N·m.
+    pub fn torsion_stiffness(&self) -> f64 {
+        self.shear * self.polar / self.l0
+    }
+}
+
+/// The beam's axes in the two grains' body frames, fixed at bonding.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamFrames {
+    /// The beam frame (columns: axis along the beam from a to b, two transverse axes) in the
+    /// body frame of grain a.
+    pub body_a: Matrix3<f64>,
+    /// The same frame in the body frame of grain b.
+    pub body_b: Matrix3<f64>,
+}
+
+impl BeamFrames {
+    /// Frames for a beam bonded with grains at `r_a`, `r_b` with orientations `q_a`, `q_b`
+    /// (body → world).
+    pub fn at_bonding(
+        r_a: Vector3<f64>,
+        r_b: Vector3<f64>,
+        q_a: &UnitQuaternion<f64>,
+        q_b: &UnitQuaternion<f64>,
+    ) -> Self {
+        let x = (r_b - r_a).normalize();
+        // Any transverse pair will do (the section is circular); take the most orthogonal
+        // world axis to build it, so it is well conditioned.
+        let helper = if x.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let y = x.cross(&helper).normalize();
+        let z = x.cross(&y);
+        let world = Matrix3::from_columns(&[x, y, z]);
+        BeamFrames {
+            body_a: q_a.to_rotation_matrix().matrix().transpose() * world,
+            body_b: q_b.to_rotation_matrix().matrix().transpose() * world,
+        }
+    }
+}
+
+/// The co-rotated deformation of a beam.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Deformation {
+    /// Current chord direction from a to b.
+    pub axis: Vector3<f64>,
+    /// Current chord length, m.
+    pub length: f64,
+    /// Elongation `Δl = L − l0`, m.
+    pub elongation: f64,
+    /// Bending rotation of end a relative to the chord (⊥ axis), rad.
+    pub theta_a: Vector3<f64>,
+    /// Bending rotation of end b relative to the chord (⊥ axis), rad.
+    pub theta_b: Vector3<f64>,
+    /// Twist of end b relative to end a about the chord, rad.
+    pub twist: f64,
+}
+
+/// Forces and moments the beam exerts on its two grains, in the world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamLoad {
+    /// Force on grain a, N.
+    pub force_a: Vector3<f64>,
+    /// Moment on grain a, N·m.
+    pub moment_a: Vector3<f64>,
+    /// Force on grain b, N.
+    pub force_b: Vector3<f64>,
+    /// Moment on grain b, N·m.
+    pub moment_b: Vector3<f64>,
+}
+
+/// Which term of the breaking criterion is the larger.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Dominant {
+    /// `(ε/ε_th)²`.
+    Stretching,
+    /// `max|Θ|/Θ_th`.
+    Bending,
+}
+
+/// Thresholds of the breaking criterion (paper Eq. 8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BreakThresholds {
+    /// `ε_th`, dimensionless. Default 0.003.
+    pub strain: f64,
+    /// `Θ_th` in radians. Default 2°.
+    pub angle: f64,
+}
+
+impl Default for BreakThresholds {
+    fn default() -> Self {
+        BreakThresholds {
+            strain: 0.003,
+            angle: 2f64.to_radians(),
+        }
+    }
+}
+
+/// Reads the co-rotated deformation of a beam from the grains' positions and orientations.
+pub fn deformation(
+    section: &BeamSection,
+    frames: &BeamFrames,
+    r_a: Vector3<f64>,
+    q_a: &UnitQuaternion<f64>,
+    r_b: Vector3<f64>,
+    q_b: &UnitQuaternion<f64>,
+) -> Deformation {
+    let chord = r_b - r_a;
+    let length = chord.norm();
+    let axis = chord / length;
+    let a = q_a.to_rotation_matrix().matrix() * frames.body_a;
+    let b = q_b.to_rotation_matrix().matrix() * frames.body_b;
+    let theta_a = axis.cross(&a.column(0).into_owned());
+    let theta_b = axis.cross(&b.column(0).into_owned());
+    let relative: Vector3<f64> = (0..3)
+        .map(|k| a.column(k).cross(&b.column(k)))
+        .sum::<Vector3<f64>>()
+        * 0.5;
+    Deformation {
+        axis,
+        length,
+        elongation: length - section.l0,
+        theta_a,
+        theta_b,
+        twist: axis.dot(&relative),
+    }
+}
+
+/// The elastic forces and moments of the deformed beam on its grains.
+pub fn elastic_load(section: &BeamSection, d: &Deformation) -> BeamLoad {
+    let eil = section.bending_stiffness();
+    let bend_a = -(4.0 * d.theta_a + 2.0 * d.theta_b) * eil;
+    let bend_b = -(2.0 * d.theta_a + 4.0 * d.theta_b) * eil;
+    // Shear from the torque balance of the bending moments about the current chord.
+    let shear_b = d.axis.cross(&(bend_a + bend_b)) / d.length;
+    let axial_b = -d.axis * (section.axial_stiffness() * d.elongation);
+    let torsion = d.axis * (section.torsion_stiffness() * d.twist);
+    BeamLoad {
+        force_a: -(shear_b + axial_b),
+        moment_a: bend_a + torsion,
+        force_b: shear_b + axial_b,
+        moment_b: bend_b - torsion,
+    }
+}
+
+/// Elastic energy stored in the beam, J (`½ uᵀ K u` of the co-rotated deformation).
+pub fn stored_energy(section: &BeamSection, d: &Deformation) -> f64 {
+    let ta = d.theta_a;
+    let tb = d.theta_b;
+    0.5 * section.axial_stiffness() * d.elongation * d.elongation
+        + section.bending_stiffness()
+            * (2.0 * ta.norm_squared() + 2.0 * ta.dot(&tb) + 2.0 * tb.norm_squared())
+        + 0.5 * section.torsion_stiffness() * d.twist * d.twist
+}
+
+/// The breaking criterion's value `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th` and which term is the
+/// larger, for an elongated beam; `None` for a beam that is not elongated (it cannot break).
+pub fn break_criterion(
+    section: &BeamSection,
+    d: &Deformation,
+    thresholds: &BreakThresholds,
+) -> Option<(f64, Dominant)> {
+    let strain = d.elongation / section.l0;
+    if strain <= 0.0 {
+        return None;
+    }
+    let stretch = (strain / thresholds.strain).powi(2);
+    let bend = d.theta_a.norm().max(d.theta_b.norm()) / thresholds.angle;
+    let dominant = if stretch >= bend {
+        Dominant::Stretching
+    } else {
+        Dominant::Bending
+    };
+    Some((stretch + bend, dominant))
+}
+
+/// The element's linear 12×12 stiffness matrix in the world frame, for a beam along `axis`
+/// (unit, from a to b). Degrees of freedom: `[u_a, θ_a, u_b, θ_b]` (displacements and small
+/// rotation vectors of the two grains); `K u` is the force the grains must feel from outside
+/// to hold the deformation `u`, so the beam exerts `−K u`.
+pub fn stiffness_matrix(section: &BeamSection, axis: &Vector3<f64>) -> SMatrix<f64, 12, 12> {
+    let l = section.l0;
+    let ea = section.youngs * section.area / l;
+    let ei = section.youngs * section.inertia;
+    let gj = section.shear * section.polar / l;
+    let (b12, b6, b4, b2) = (
+        12.0 * ei / l.powi(3),
+        6.0 * ei / (l * l),
+        4.0 * ei / l,
+        2.0 * ei / l,
+    );
+    // Local frame: x along the beam, y and z transverse.
+    let mut k = SMatrix::<f64, 12, 12>::zeros();
+    let (ua, ta, ub, tb) = (0, 3, 6, 9);
+    let mut set = |i: usize, j: usize, v: f64| {
+        k[(i, j)] += v;
+    };
+    // Axial and torsion.
+    for (i, j, v) in [(ua, ua, ea), (ua, ub, -ea), (ub, ua, -ea), (ub, ub, ea)] {
+        set(i, j, v);
+    }
+    for (i, j, v) in [(ta, ta, gj), (ta, tb, -gj), (tb, ta, -gj), (tb, tb, gj)] {
+        set(i, j, v);
+    }
+    // Bending in the x–y plane: deflection v (index 1), rotation θz (index 2).
+    let (va, za, vb, zb) = (ua + 1, ta + 2, ub + 1, tb + 2);
+    let xy = [
+        [b12, b6, -b12, b6],
+        [b6, b4, -b6, b2],
+        [-b12, -b6, b12, -b6],
+        [b6, b2, -b6, b4],
+    ];
+    let idx = [va, za, vb, zb];
+    for r in 0..4 {
+        for c in 0..4 {
+            set(idx[r], idx[c], xy[r][c]);
+        }
+    }
+    // Bending in the x–z plane: deflection w (index 2), rotation θy (index 1); a positive θy
+    // turns the beam axis towards −z, hence the opposite signs of the coupling terms.
+    let (wa, ya, wb, yb) = (ua + 2, ta + 1, ub + 2, tb + 1);
+    let xz = [
+        [b12, -b6, -b12, -b6],
+        [-b6, b4, b6, b2],
+        [-b12, b6, b12, b6],
+        [-b6, b2, b6, b4],
+    ];
+    let idx = [wa, ya, wb, yb];
+    for r in 0..4 {
+        for c in 0..4 {
+            set(idx[r], idx[c], xz[r][c]);
+        }
+    }
+    // Rotate every 3×3 block to the world frame: K_world = T K_local Tᵀ.
+    let helper = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let y = axis.cross(&helper).normalize();
+    let z = axis.cross(&y);
+    let q = Matrix3::from_columns(&[*axis, y, z]);
+    let mut t = SMatrix::<f64, 12, 12>::zeros();
+    for b in 0..4 {
+        t.fixed_view_mut::<3, 3>(3 * b, 3 * b).copy_from(&q);
+    }
+    t * k * t.transpose()
+}

@@ -1,0 +1,339 @@
+//! The co-rotational Euler–Bernoulli beam element against its known answers
+//! (references.md, test 1; model.md §3):
+//! - each channel alone: axial `F = EA/L Δl`, torsion `M = GJ/L Δφ`; a clamped–clamped
+//!   transverse offset `δ` gives `F = 12EIδ/L³` and `M = 6EIδ/L²` at each end — to 1e-5
+//!   (the deformations are 1e-6 of the length, so geometric non-linearity is below that);
+//! - rigid translation and a finite rigid rotation give no force (to round-off);
+//! - Newton's third law and the torque balance hold for any deformation (to round-off), so
+//!   the beam conserves linear and angular momentum;
+//! - small deformations: the element equals `−K u` of the linear 12×12 stiffness matrix, and
+//!   its stored energy `½ uᵀ K u` (to 1e-4);
+//! - the forces are the gradient of the stored energy (central differences, to 1e-4 at a
+//!   deformation of 1e-4; the co-rotational element is consistent to first order);
+//! - breaking (paper Eq. 8): only elongated beams; stretching alone breaks a beam just past
+//!   `ε_th`, bending alone just past `Θ_th`.
+
+use crackle::bonds::beam::{
+    BeamFrames, BeamSection, BreakThresholds, Dominant, break_criterion, deformation, elastic_load,
+    stiffness_matrix, stored_energy,
+};
+use nalgebra::{SVector, UnitQuaternion, Vector3};
+
+const R: f64 = 1e-5;
+/// Deformation for the gradient check. The element is the energy's gradient to first order in
+/// the deformation: the mismatch grows linearly with it (1.8e-4 of the moment at 1e-3).
+const EPS_GRAD: f64 = 1e-4;
+
+struct Setup {
+    section: BeamSection,
+    frames: BeamFrames,
+    ra: Vector3<f64>,
+    rb: Vector3<f64>,
+    qa: UnitQuaternion<f64>,
+    qb: UnitQuaternion<f64>,
+}
+
+/// A beam between grains of radii R and 1.7 R, along an oblique axis, with the grains in
+/// arbitrary orientations at bonding.
+fn setup() -> Setup {
+    let ra = Vector3::new(1e-5, -2e-5, 3e-5);
+    let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
+    let l0 = 2.7 * R;
+    let rb = ra + axis * l0;
+    let qa = UnitQuaternion::from_scaled_axis(Vector3::new(0.4, 1.1, -0.3));
+    let qb = UnitQuaternion::from_scaled_axis(Vector3::new(-0.9, 0.2, 0.5));
+    Setup {
+        section: BeamSection::new(R, 1.7 * R, l0, 6e9, 0.2),
+        frames: BeamFrames::at_bonding(ra, rb, &qa, &qb),
+        ra,
+        rb,
+        qa,
+        qb,
+    }
+}
+
+fn transverse(axis: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let y = axis.cross(&Vector3::z()).normalize();
+    (y, axis.cross(&y))
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-300)
+}
+
+#[test]
+fn axial_channel() {
+    let s = setup();
+    let axis = (s.rb - s.ra).normalize();
+    let dl = 1e-6 * s.section.l0;
+    let d = deformation(&s.section, &s.frames, s.ra, &s.qa, s.rb + axis * dl, &s.qb);
+    let load = elastic_load(&s.section, &d);
+    let expected = s.section.youngs * s.section.area / s.section.l0 * dl;
+    assert!(close(-load.force_b.dot(&axis), expected, 1e-5), "{load:?}");
+    assert!(close(load.force_a.dot(&axis), expected, 1e-5));
+    assert!(load.moment_a.norm() < 1e-9 * expected * s.section.l0);
+    assert!(load.force_b.cross(&axis).norm() < 1e-9 * expected);
+}
+
+#[test]
+fn torsion_channel() {
+    let s = setup();
+    let axis = (s.rb - s.ra).normalize();
+    let phi = 1e-6;
+    let qb = UnitQuaternion::from_scaled_axis(axis * phi) * s.qb;
+    let d = deformation(&s.section, &s.frames, s.ra, &s.qa, s.rb, &qb);
+    let load = elastic_load(&s.section, &d);
+    let gj = s.section.shear * s.section.polar / s.section.l0;
+    assert!(close(d.twist, phi, 1e-6), "twist {}", d.twist);
+    assert!(close(-load.moment_b.dot(&axis), gj * phi, 1e-5));
+    assert!(close(load.moment_a.dot(&axis), gj * phi, 1e-5));
+    // Round-off of the bending measure is all that remains of the force.
+    assert!(load.force_a.norm() * s.section.l0 < 1e-8 * gj * phi);
+}
+
+#[test]
+fn clamped_clamped_transverse_offset() {
+    let s = setup();
+    let axis = (s.rb - s.ra).normalize();
+    let (y, _) = transverse(&axis);
+    let l = s.section.l0;
+    let delta = 1e-6 * l;
+    // Both ends keep their orientation (clamped); end b is offset sideways by δ.
+    let d = deformation(&s.section, &s.frames, s.ra, &s.qa, s.rb + y * delta, &s.qb);
+    let load = elastic_load(&s.section, &d);
+    let ei = s.section.youngs * s.section.inertia;
+    let f = 12.0 * ei * delta / l.powi(3);
+    let m = 6.0 * ei * delta / (l * l);
+    // The force on b pulls it back; the moments turn both ends towards the new chord.
+    assert!(
+        close(-load.force_b.dot(&y), f, 1e-5),
+        "{} vs {f}",
+        -load.force_b.dot(&y)
+    );
+    assert!(close(load.force_a.dot(&y), f, 1e-5));
+    let turn = axis.cross(&y); // rotation axis that turns the chord towards +y
+    assert!(
+        close(load.moment_a.dot(&turn), m, 1e-5),
+        "{} vs {m}",
+        load.moment_a.dot(&turn)
+    );
+    assert!(close(load.moment_b.dot(&turn), m, 1e-5));
+}
+
+#[test]
+fn rigid_motion_gives_no_force() {
+    let s = setup();
+    let rot = UnitQuaternion::from_scaled_axis(Vector3::new(0.5, -0.6, 0.9));
+    let shift = Vector3::new(3e-5, 1e-5, -2e-5);
+    let pivot = Vector3::new(-1e-5, 4e-5, 0.0);
+    let ra = rot * (s.ra - pivot) + pivot + shift;
+    let rb = rot * (s.rb - pivot) + pivot + shift;
+    let d = deformation(&s.section, &s.frames, ra, &(rot * s.qa), rb, &(rot * s.qb));
+    let load = elastic_load(&s.section, &d);
+    let scale = s.section.axial_stiffness() * s.section.l0;
+    for v in [load.force_a, load.force_b] {
+        assert!(v.norm() < 1e-12 * scale, "{load:?}");
+    }
+    for v in [load.moment_a, load.moment_b] {
+        assert!(v.norm() < 1e-12 * scale * s.section.l0, "{load:?}");
+    }
+    assert!(stored_energy(&s.section, &d) < 1e-20 * scale * s.section.l0);
+}
+
+/// A deformed state: both grains moved and turned by `eps` (relative) in fixed directions.
+fn deformed(
+    s: &Setup,
+    eps: f64,
+) -> (
+    Vector3<f64>,
+    UnitQuaternion<f64>,
+    Vector3<f64>,
+    UnitQuaternion<f64>,
+) {
+    let l = s.section.l0;
+    let ra = s.ra + Vector3::new(0.3, -0.7, 0.2) * eps * l;
+    let rb = s.rb + Vector3::new(-0.4, 0.1, 0.9) * eps * l;
+    let qa = UnitQuaternion::from_scaled_axis(Vector3::new(0.8, 0.3, -0.5) * eps) * s.qa;
+    let qb = UnitQuaternion::from_scaled_axis(Vector3::new(-0.2, 0.6, 0.4) * eps) * s.qb;
+    (ra, qa, rb, qb)
+}
+
+#[test]
+fn momentum_is_conserved_for_any_deformation() {
+    let s = setup();
+    let (ra, qa, rb, qb) = deformed(&s, 0.02);
+    let d = deformation(&s.section, &s.frames, ra, &qa, rb, &qb);
+    let load = elastic_load(&s.section, &d);
+    let f = load.force_a.norm().max(load.force_b.norm());
+    assert!(f > 0.0);
+    assert!((load.force_a + load.force_b).norm() < 1e-12 * f, "{load:?}");
+    let torque = ra.cross(&load.force_a) + rb.cross(&load.force_b) + load.moment_a + load.moment_b;
+    assert!(
+        torque.norm() < 1e-12 * f * s.section.l0,
+        "net torque {torque:?}"
+    );
+}
+
+#[test]
+fn small_deformations_match_the_stiffness_matrix() {
+    let s = setup();
+    let eps = 1e-6;
+    let (ra, qa, rb, qb) = deformed(&s, eps);
+    let d = deformation(&s.section, &s.frames, ra, &qa, rb, &qb);
+    let load = elastic_load(&s.section, &d);
+    let axis = (s.rb - s.ra).normalize();
+    let k = stiffness_matrix(&s.section, &axis);
+    let mut u = SVector::<f64, 12>::zeros();
+    u.fixed_rows_mut::<3>(0).copy_from(&(ra - s.ra));
+    u.fixed_rows_mut::<3>(3)
+        .copy_from(&(qa * s.qa.inverse()).scaled_axis());
+    u.fixed_rows_mut::<3>(6).copy_from(&(rb - s.rb));
+    u.fixed_rows_mut::<3>(9)
+        .copy_from(&(qb * s.qb.inverse()).scaled_axis());
+    let ku = k * u;
+    let mut got = SVector::<f64, 12>::zeros();
+    got.fixed_rows_mut::<3>(0).copy_from(&load.force_a);
+    got.fixed_rows_mut::<3>(3).copy_from(&load.moment_a);
+    got.fixed_rows_mut::<3>(6).copy_from(&load.force_b);
+    got.fixed_rows_mut::<3>(9).copy_from(&load.moment_b);
+    // Forces and moments have different units: compare each block against its own scale.
+    for b in 0..4 {
+        let want = -ku.fixed_rows::<3>(3 * b).into_owned();
+        let have = got.fixed_rows::<3>(3 * b).into_owned();
+        assert!(
+            (have - want).norm() < 1e-4 * want.norm(),
+            "block {b}: {have:?} vs {want:?}"
+        );
+    }
+    let energy = 0.5 * u.dot(&ku);
+    assert!(close(stored_energy(&s.section, &d), energy, 1e-4));
+    // The matrix is symmetric and annihilates the six rigid modes.
+    assert!((k - k.transpose()).norm() < 1e-9 * k.norm());
+}
+
+#[test]
+fn forces_are_the_gradient_of_the_energy() {
+    let s = setup();
+    let (ra, qa, rb, qb) = deformed(&s, EPS_GRAD);
+    let energy = |ra: Vector3<f64>, rb: Vector3<f64>, qb: UnitQuaternion<f64>| {
+        stored_energy(
+            &s.section,
+            &deformation(&s.section, &s.frames, ra, &qa, rb, &qb),
+        )
+    };
+    let load = elastic_load(
+        &s.section,
+        &deformation(&s.section, &s.frames, ra, &qa, rb, &qb),
+    );
+    let h = 1e-9 * s.section.l0;
+    for k in 0..3 {
+        let e = Vector3::ith(k, 1.0);
+        let fb = -(energy(ra, rb + e * h, qb) - energy(ra, rb - e * h, qb)) / (2.0 * h);
+        let fa = -(energy(ra + e * h, rb, qb) - energy(ra - e * h, rb, qb)) / (2.0 * h);
+        let scale = load.force_b.norm();
+        assert!(
+            (fb - load.force_b[k]).abs() < 1e-4 * scale,
+            "f_b[{k}] {fb} vs {}",
+            load.force_b[k]
+        );
+        assert!(
+            (fa - load.force_a[k]).abs() < 1e-4 * scale,
+            "f_a[{k}] {fa} vs {}",
+            load.force_a[k]
+        );
+        let turn = |a: f64| UnitQuaternion::from_scaled_axis(e * a) * qb;
+        let mb = -(energy(ra, rb, turn(1e-9)) - energy(ra, rb, turn(-1e-9))) / 2e-9;
+        let mscale = load.moment_b.norm();
+        assert!(
+            (mb - load.moment_b[k]).abs() < 1e-4 * mscale,
+            "m_b[{k}] {mb} vs {}",
+            load.moment_b[k]
+        );
+    }
+}
+
+#[test]
+fn breaking_criterion_thresholds() {
+    let s = setup();
+    let axis = (s.rb - s.ra).normalize();
+    let t = BreakThresholds::default();
+    let l0 = s.section.l0;
+    let stretch = |eps: f64| {
+        deformation(
+            &s.section,
+            &s.frames,
+            s.ra,
+            &s.qa,
+            s.rb + axis * (eps * l0),
+            &s.qb,
+        )
+    };
+    // Compressed beams never break, however bent.
+    assert!(break_criterion(&s.section, &stretch(-0.01), &t).is_none());
+    let (v, dom) = break_criterion(&s.section, &stretch(0.003 * 1.001), &t).unwrap();
+    assert!(v > 1.0 && dom == Dominant::Stretching, "{v}");
+    let (v, _) = break_criterion(&s.section, &stretch(0.003 * 0.999), &t).unwrap();
+    assert!(v < 1.0, "{v}");
+    // Bending alone (a hair of stretch so the beam counts as elongated): end a turned by Θ.
+    let (y, _) = transverse(&axis);
+    let bend = |angle: f64| {
+        let qa = UnitQuaternion::from_scaled_axis(y * angle) * s.qa;
+        deformation(
+            &s.section,
+            &s.frames,
+            s.ra,
+            &qa,
+            s.rb + axis * (1e-9 * l0),
+            &s.qb,
+        )
+    };
+    let (v, dom) = break_criterion(&s.section, &bend(2f64.to_radians() * 1.001), &t).unwrap();
+    assert!(v > 1.0 && dom == Dominant::Bending, "{v}");
+    let (v, _) = break_criterion(&s.section, &bend(2f64.to_radians() * 0.999), &t).unwrap();
+    assert!(v < 1.0, "{v}");
+}
+
+/// Cantilever: a straight chain of 10 equal beams along x, grain 0 clamped (translation and
+/// rotation), a transverse load P on the last grain. Euler–Bernoulli elements are exact for
+/// end loads: tip deflection `PL³/(3EI)` and tip rotation `PL²/(2EI)` within 1e-9, in both
+/// bending planes. A sign error in the shear–bending coupling fails this at once.
+#[test]
+fn cantilever_chain_tip_deflection_and_rotation() {
+    let n = 10;
+    let l0 = 2.0 * R;
+    let section = BeamSection::new(R, R, l0, 6e9, 0.2);
+    let axis = Vector3::x();
+    let k = stiffness_matrix(&section, &axis);
+    let dofs = 6 * (n + 1);
+    let mut big = nalgebra::DMatrix::<f64>::zeros(dofs, dofs);
+    for e in 0..n {
+        for i in 0..12 {
+            for j in 0..12 {
+                big[(6 * e + i, 6 * e + j)] += k[(i, j)];
+            }
+        }
+    }
+    let free = dofs - 6;
+    let kf = big.view((6, 6), (free, free)).into_owned();
+    let ei = section.youngs * section.inertia;
+    let length = n as f64 * l0;
+    let p = 1e-3;
+    for (load_dof, rot_dof, sign) in [(1, 5, 1.0), (2, 4, -1.0)] {
+        let mut f = nalgebra::DVector::<f64>::zeros(free);
+        f[free - 6 + load_dof] = p;
+        let u = kf
+            .clone()
+            .lu()
+            .solve(&f)
+            .expect("clamped chain is not singular");
+        let tip = u[free - 6 + load_dof];
+        let rot = u[free - 6 + rot_dof];
+        let want_tip = p * length.powi(3) / (3.0 * ei);
+        let want_rot = p * length * length / (2.0 * ei);
+        assert!(close(tip, want_tip, 1e-9), "tip {tip} vs {want_tip}");
+        assert!(
+            close(sign * rot, want_rot, 1e-9),
+            "rotation {rot} vs {want_rot}"
+        );
+    }
+}
