@@ -4,3 +4,4 @@
 //! ([`beam`]); the Delaunay network that places the beams comes with the engine.
 
 pub mod beam;
+pub mod delaunay;

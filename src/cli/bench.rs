@@ -14,6 +14,8 @@ use super::Common;
 enum Stage {
     /// Sequential sedimentation of the preset's sample.
     Sample,
+    /// Delaunay tetrahedralization of the preset's sample (the beam network's edges).
+    Bonds,
 }
 
 #[derive(Debug, Args)]
@@ -72,6 +74,41 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     config.preset.name(),
                     dropped as f64 / best,
                     best * 1e9 / steps as f64
+                );
+            }
+        }
+        Stage::Bonds => {
+            let (packing, _) = sediment(&config, &mut Silent);
+            let points: Vec<[f64; 3]> = packing.positions.iter().map(|p| [p.x, p.y, p.z]).collect();
+            let mut secs = Vec::new();
+            let mut beams = 0;
+            for _ in 0..repeat {
+                let t = Instant::now();
+                beams = crackle::bonds::delaunay::delaunay_edges(&points)?.len();
+                secs.push(t.elapsed().as_secs_f64());
+            }
+            secs.sort_by(f64::total_cmp);
+            let (best, median) = (secs[0], secs[secs.len() / 2]);
+            let particles = packing.len();
+            if args.json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "stage": "bonds",
+                        "preset": config.preset.name(),
+                        "particles": particles,
+                        "beams": beams,
+                        "beams_per_particle": beams as f64 / particles as f64,
+                        "repeat": repeat,
+                        "best_secs": best,
+                        "median_secs": median,
+                    })
+                );
+            } else {
+                println!(
+                    "bonds ({}): {particles} grains, {beams} Delaunay edges ({:.2} per grain); best {best:.3} s, median {median:.3} s",
+                    config.preset.name(),
+                    beams as f64 / particles as f64
                 );
             }
         }
