@@ -5,3 +5,4 @@
 
 pub mod beam;
 pub mod delaunay;
+pub mod network;

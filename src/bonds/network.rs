@@ -1,0 +1,91 @@
+//! The beam network (paper §II.B, model.md §2): one beam per edge of the Delaunay
+//! tetrahedralization of the grain centres, with `l0 = |r_i − r_j|`,
+//! `1/S = 1/(πR_i²) + 1/(πR_j²)`, `k = E_b S/l0`, `I = S²/(4π)`, `J = 2I`.
+//!
+//! Struct of arrays; beam ids are stable for the life of the network: a broken beam is
+//! tombstoned (`intact[b] = false`), never removed. End `a` is always the grain with the
+//! smaller index, so the arithmetic of a beam is the same in every decomposition.
+
+use nalgebra::{UnitQuaternion, Vector3};
+
+use super::beam::{BeamFrames, BeamSection};
+use super::delaunay::{DelaunayError, delaunay_edges};
+
+/// The beams of a sample.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BeamNetwork {
+    /// Grain at end a (the smaller index).
+    pub a: Vec<u32>,
+    /// Grain at end b.
+    pub b: Vec<u32>,
+    /// Section and stiffness of each beam.
+    pub section: Vec<BeamSection>,
+    /// End frames in the grains' body frames.
+    pub frames: Vec<BeamFrames>,
+    /// Whether the beam is still intact.
+    pub intact: Vec<bool>,
+}
+
+impl BeamNetwork {
+    /// Bonds grains at `positions` with `radii` (metres; orientations the identity) by beams of
+    /// Young's modulus `youngs` (Pa) and Poisson ratio `poisson` on the Delaunay edges.
+    pub fn delaunay(
+        positions: &[Vector3<f64>],
+        radii: &[f64],
+        youngs: f64,
+        poisson: f64,
+    ) -> Result<Self, DelaunayError> {
+        let points: Vec<[f64; 3]> = positions.iter().map(|p| [p.x, p.y, p.z]).collect();
+        let edges = delaunay_edges(&points)?;
+        Ok(Self::from_edges(positions, radii, &edges, youngs, poisson))
+    }
+
+    /// Bonds the given pairs `(i, j)`, `i < j` (for tests and hand-made networks).
+    pub fn from_edges(
+        positions: &[Vector3<f64>],
+        radii: &[f64],
+        edges: &[(u32, u32)],
+        youngs: f64,
+        poisson: f64,
+    ) -> Self {
+        let identity = UnitQuaternion::identity();
+        let mut net = BeamNetwork {
+            a: Vec::with_capacity(edges.len()),
+            b: Vec::with_capacity(edges.len()),
+            section: Vec::with_capacity(edges.len()),
+            frames: Vec::with_capacity(edges.len()),
+            intact: vec![true; edges.len()],
+        };
+        for &(i, j) in edges {
+            let (i, j) = (i.min(j), i.max(j));
+            let (ri, rj) = (positions[i as usize], positions[j as usize]);
+            net.a.push(i);
+            net.b.push(j);
+            net.section.push(BeamSection::new(
+                radii[i as usize],
+                radii[j as usize],
+                (rj - ri).norm(),
+                youngs,
+                poisson,
+            ));
+            net.frames
+                .push(BeamFrames::at_bonding(ri, rj, &identity, &identity));
+        }
+        net
+    }
+
+    /// Number of beams, intact or broken.
+    pub fn len(&self) -> usize {
+        self.a.len()
+    }
+
+    /// Whether there are no beams.
+    pub fn is_empty(&self) -> bool {
+        self.a.is_empty()
+    }
+
+    /// Number of intact beams.
+    pub fn intact_count(&self) -> usize {
+        self.intact.iter().filter(|&&i| i).count()
+    }
+}

@@ -1,0 +1,522 @@
+//! Dynamics of the bonded network (model.md §3 and §5): grains as rigid spheres, beams as
+//! co-rotational Euler–Bernoulli elements, the third-order Gear predictor–corrector for
+//! translation and for rotation (unit quaternions), and beam breaking every step.
+//!
+//! One step, in this order:
+//! 1. predict positions, velocities and angular velocities (Gear, Pascal's triangle); the
+//!    predicted orientation turns the old one by the integral of the predictor's `ω(t)`;
+//! 2. beam loads at the predicted state, in parallel, one buffer entry per beam
+//!    (elastic, plus a dashpot on the axial and relative angular velocity);
+//! 3. breaking: every intact, elongated beam whose criterion (paper Eq. 8) exceeds 1 breaks
+//!    in this step — it exerts nothing from this step on, and a [`BeamBreak`] event is
+//!    handed out of the step;
+//! 4. gather: each grain sums its beams' loads in a fixed order (no float atomics), so one
+//!    and many threads give the same bits;
+//! 5. correct (Gear), fixed grains excepted; orientations turn by the mean of the forward
+//!    (from the old state) and backward (from the corrected state) integrals of `ω(t)`.
+//!
+//! Contacts between unbonded grains and the loading of the compression test come later.
+
+use nalgebra::{UnitQuaternion, Vector3};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::bonds::beam::{
+    BeamLoad, BreakThresholds, Dominant, break_criterion, deformation, elastic_load, stored_energy,
+};
+use crate::bonds::network::BeamNetwork;
+use crate::integrate::gear::GEAR_C;
+
+/// Corrector weights of the four-value Gear scheme for a first-order equation
+/// (`ω̇ = M/I`), applied to `Δt ω̇_new − y1`.
+pub const GEAR_C_FIRST_ORDER: [f64; 4] = [3.0 / 8.0, 1.0, 3.0 / 4.0, 1.0 / 6.0];
+
+/// A beam that broke, as handed out of the step that broke it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BeamBreak {
+    /// Step at which it broke (the first whose criterion exceeded 1).
+    pub step: u64,
+    /// Beam id.
+    pub beam: u32,
+    /// Midpoint of the beam at breaking, m.
+    pub midpoint: [f64; 3],
+    /// Which term of the criterion was the larger.
+    pub dominant: Dominant,
+    /// Elastic energy the beam stored when it broke, J.
+    pub energy_j: f64,
+}
+
+/// State of the grains, struct of arrays, with the Gear derivatives.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bodies {
+    /// Positions `r`, m.
+    pub pos: Vec<Vector3<f64>>,
+    /// `Δt ṙ`.
+    pub x1: Vec<Vector3<f64>>,
+    /// `Δt²/2 r̈`.
+    pub x2: Vec<Vector3<f64>>,
+    /// `Δt³/6 r⃛`.
+    pub x3: Vec<Vector3<f64>>,
+    /// Orientations, body → world.
+    pub q: Vec<UnitQuaternion<f64>>,
+    /// Angular velocity `ω`, rad/s.
+    pub w0: Vec<Vector3<f64>>,
+    /// `Δt ω̇`.
+    pub w1: Vec<Vector3<f64>>,
+    /// `Δt²/2 ω̈`.
+    pub w2: Vec<Vector3<f64>>,
+    /// `Δt³/6 ω⃛`.
+    pub w3: Vec<Vector3<f64>>,
+    /// Masses, kg.
+    pub mass: Vec<f64>,
+    /// Moments of inertia `2/5 m R²`, kg·m².
+    pub inertia: Vec<f64>,
+    /// Radii, m.
+    pub radius: Vec<f64>,
+    /// Grains whose motion is prescribed (they keep their velocity; forces on them are
+    /// recorded but not applied).
+    pub fixed: Vec<bool>,
+}
+
+impl Bodies {
+    /// Grains at rest at `pos` with radii `radius` and density `density` (kg/m³).
+    pub fn at_rest(pos: &[Vector3<f64>], radius: &[f64], density: f64) -> Self {
+        let n = pos.len();
+        let zero = vec![Vector3::zeros(); n];
+        let mass: Vec<f64> = radius
+            .iter()
+            .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+            .collect();
+        let inertia = mass
+            .iter()
+            .zip(radius)
+            .map(|(m, r)| 0.4 * m * r * r)
+            .collect();
+        Bodies {
+            pos: pos.to_vec(),
+            x1: zero.clone(),
+            x2: zero.clone(),
+            x3: zero.clone(),
+            q: vec![UnitQuaternion::identity(); n],
+            w0: zero.clone(),
+            w1: zero.clone(),
+            w2: zero.clone(),
+            w3: zero,
+            mass,
+            inertia,
+            radius: radius.to_vec(),
+            fixed: vec![false; n],
+        }
+    }
+
+    /// Number of grains.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether there are no grains.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+}
+
+/// Parameters of the bonded dynamics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EngineParams {
+    /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
+    /// channel over its lightest grain. Default 0.1.
+    pub dt_fraction: f64,
+    /// Damping ratio of the beam dashpots (axial and relative rotation). Default 0.
+    pub beam_damping_ratio: f64,
+    /// Breaking thresholds. Default `ε_th = 0.003`, `Θ_th = 2°`.
+    pub thresholds: BreakThresholds,
+    /// Whether beams break at all. Default true.
+    pub breaking: bool,
+}
+
+impl Default for EngineParams {
+    fn default() -> Self {
+        EngineParams {
+            dt_fraction: 0.1,
+            beam_damping_ratio: 0.0,
+            thresholds: BreakThresholds::default(),
+            breaking: true,
+        }
+    }
+}
+
+/// The bonded network in motion.
+#[derive(Debug, Clone)]
+pub struct Engine {
+    /// Grains.
+    pub bodies: Bodies,
+    /// Beams.
+    pub net: BeamNetwork,
+    /// Parameters.
+    pub params: EngineParams,
+    /// Time step, s.
+    pub dt: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// External force on each grain (gravity, loads), N.
+    pub external_force: Vec<Vector3<f64>>,
+    /// Force each grain felt in the last step (beams + external), N.
+    pub force: Vec<Vector3<f64>>,
+    /// Moment each grain felt in the last step, N·m.
+    pub moment: Vec<Vector3<f64>>,
+    loads: Vec<Option<BeamLoad>>,
+    criteria: Vec<Option<(f64, Dominant)>>,
+    /// For grain i, `incidence[offsets[i]..offsets[i+1]]` lists its beams with the end it
+    /// holds (`true` for end a), in beam order.
+    offsets: Vec<usize>,
+    incidence: Vec<(u32, bool)>,
+    /// Whether the Gear derivatives have been started from the current state.
+    started: bool,
+}
+
+/// Largest angular frequency of any beam channel over its grains.
+fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
+    (0..net.len())
+        .map(|k| {
+            let (a, b) = (net.a[k] as usize, net.b[k] as usize);
+            let s = &net.section[k];
+            let m = bodies.mass[a].min(bodies.mass[b]);
+            let i = bodies.inertia[a].min(bodies.inertia[b]);
+            let l = s.l0;
+            let ei = s.youngs * s.inertia;
+            // Each end against a fixed other end: axial, transverse, bending and torsion.
+            let translation = (2.0 * s.axial_stiffness()).max(2.0 * 12.0 * ei / l.powi(3)) / m;
+            let rotation = (2.0 * 4.0 * ei / l + 2.0 * s.torsion_stiffness()) / i;
+            translation.max(rotation).sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+/// One beam's load this step (`None` once broken) and its breaking criterion (`None` when
+/// not elongated).
+type BeamResult = (Option<BeamLoad>, Option<(f64, Dominant)>);
+
+/// Loads (and breaking criteria) of every beam for grains at `pos` with orientations `q`,
+/// velocities `vel` and angular velocities `w`, computed in parallel, one entry per beam.
+#[allow(clippy::too_many_arguments)]
+fn beam_loads(
+    net: &BeamNetwork,
+    params: &EngineParams,
+    b: &Bodies,
+    pos: &[Vector3<f64>],
+    q: &[UnitQuaternion<f64>],
+    vel: &[Vector3<f64>],
+    w: &[Vector3<f64>],
+) -> Vec<BeamResult> {
+    (0..net.len())
+        .into_par_iter()
+        .map(|k| {
+            if !net.intact[k] {
+                return (None, None);
+            }
+            let (i, j) = (net.a[k] as usize, net.b[k] as usize);
+            let s = &net.section[k];
+            let d = deformation(s, &net.frames[k], pos[i], &q[i], pos[j], &q[j]);
+            let mut load = elastic_load(s, &d);
+            if params.beam_damping_ratio > 0.0 {
+                // Dashpots on the elongation rate and on the relative angular velocity.
+                let zeta = params.beam_damping_ratio;
+                let m_red = b.mass[i] * b.mass[j] / (b.mass[i] + b.mass[j]);
+                let i_red = b.inertia[i] * b.inertia[j] / (b.inertia[i] + b.inertia[j]);
+                let rate = (vel[j] - vel[i]).dot(&d.axis);
+                let axial = d.axis * (2.0 * zeta * (s.axial_stiffness() * m_red).sqrt() * rate);
+                let spin = (w[j] - w[i]) * (2.0 * zeta * (s.bending_stiffness() * i_red).sqrt());
+                load.force_a += axial;
+                load.force_b -= axial;
+                load.moment_a += spin;
+                load.moment_b -= spin;
+            }
+            let criterion = if params.breaking {
+                break_criterion(s, &d, &params.thresholds)
+            } else {
+                None
+            };
+            (Some(load), criterion)
+        })
+        .collect()
+}
+
+impl Engine {
+    /// Each grain's force and moment from its beams' current loads (and the external force),
+    /// summed in a fixed order.
+    fn gather(&self) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let loads = &self.loads;
+        let offsets = &self.offsets;
+        let incidence = &self.incidence;
+        let external = &self.external_force;
+        (0..self.bodies.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut f = external[i];
+                let mut m = Vector3::zeros();
+                for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
+                    if let Some(load) = &loads[k as usize] {
+                        if is_a {
+                            f += load.force_a;
+                            m += load.moment_a;
+                        } else {
+                            f += load.force_b;
+                            m += load.moment_b;
+                        }
+                    }
+                }
+                (f, m)
+            })
+            .unzip()
+    }
+
+    /// Starts the Gear scheme from the current positions and velocities: the higher scaled
+    /// derivatives are set from the forces (acceleration) and their central difference along
+    /// the motion (jerk), instead of zero. Starting with a zero jerk leaves an energy error of
+    /// order `Δt²` that never goes away.
+    fn start(&mut self) {
+        let dt = self.dt;
+        let b = &self.bodies;
+        let n = b.len();
+        let vel: Vec<Vector3<f64>> = b.x1.iter().map(|x| x / dt).collect();
+        let w = b.w0.clone();
+        let accelerations = |engine: &mut Engine, shift: f64| {
+            let b = &engine.bodies;
+            let pos: Vec<Vector3<f64>> = (0..n).map(|i| b.pos[i] + vel[i] * shift).collect();
+            let q: Vec<UnitQuaternion<f64>> = (0..n)
+                .map(|i| UnitQuaternion::from_scaled_axis(w[i] * shift) * b.q[i])
+                .collect();
+            let results = beam_loads(&engine.net, &engine.params, b, &pos, &q, &vel, &w);
+            for (k, (load, _)) in results.into_iter().enumerate() {
+                engine.loads[k] = load;
+            }
+            let (f, m) = engine.gather();
+            let b = &engine.bodies;
+            let a: Vec<Vector3<f64>> = (0..n).map(|i| f[i] / b.mass[i]).collect();
+            let alpha: Vec<Vector3<f64>> = (0..n).map(|i| m[i] / b.inertia[i]).collect();
+            (a, alpha)
+        };
+        let (a0, al0) = accelerations(self, 0.0);
+        let (ap, alp) = accelerations(self, dt);
+        let (am, alm) = accelerations(self, -dt);
+        let b = &mut self.bodies;
+        for i in 0..n {
+            if b.fixed[i] {
+                continue;
+            }
+            let jerk = (ap[i] - am[i]) / (2.0 * dt);
+            let alpha_dot = (alp[i] - alm[i]) / (2.0 * dt);
+            b.x2[i] = a0[i] * (0.5 * dt * dt);
+            b.x3[i] = jerk * (dt * dt * dt / 6.0);
+            b.w1[i] = al0[i] * dt;
+            b.w2[i] = alpha_dot * (0.5 * dt * dt);
+            b.w3[i] = Vector3::zeros();
+        }
+        self.started = true;
+    }
+
+    /// An engine for `bodies` bonded by `net`.
+    pub fn new(bodies: Bodies, net: BeamNetwork, params: EngineParams) -> Self {
+        let n = bodies.len();
+        let omega = max_frequency(&bodies, &net);
+        let dt = if omega > 0.0 {
+            params.dt_fraction * 2.0 / omega
+        } else {
+            1e-9
+        };
+        let mut count = vec![0usize; n + 1];
+        for k in 0..net.len() {
+            count[net.a[k] as usize + 1] += 1;
+            count[net.b[k] as usize + 1] += 1;
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let offsets = count.clone();
+        let mut fill = count;
+        let mut incidence = vec![(0u32, false); 2 * net.len()];
+        for k in 0..net.len() {
+            for (end, is_a) in [(net.a[k], true), (net.b[k], false)] {
+                incidence[fill[end as usize]] = (k as u32, is_a);
+                fill[end as usize] += 1;
+            }
+        }
+        let beams = net.len();
+        let mut engine = Engine {
+            bodies,
+            net,
+            params,
+            dt,
+            step: 0,
+            external_force: vec![Vector3::zeros(); n],
+            force: vec![Vector3::zeros(); n],
+            moment: vec![Vector3::zeros(); n],
+            loads: vec![None; beams],
+            criteria: vec![None; beams],
+            offsets,
+            incidence,
+            started: false,
+        };
+        engine.set_dt(dt);
+        engine
+    }
+
+    /// Changes the time step, rescaling the Gear derivatives.
+    pub fn set_dt(&mut self, dt: f64) {
+        let f = dt / self.dt;
+        let b = &mut self.bodies;
+        for i in 0..b.len() {
+            b.x1[i] *= f;
+            b.x2[i] *= f * f;
+            b.x3[i] *= f * f * f;
+            b.w1[i] *= f;
+            b.w2[i] *= f * f;
+            b.w3[i] *= f * f * f;
+        }
+        self.dt = dt;
+    }
+
+    /// Sets the velocity of grain `i` (m/s).
+    pub fn set_velocity(&mut self, i: usize, v: Vector3<f64>) {
+        self.bodies.x1[i] = v * self.dt;
+        self.started = false;
+    }
+
+    /// Sets the angular velocity of grain `i` (rad/s).
+    pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
+        self.bodies.w0[i] = w;
+        self.started = false;
+    }
+
+    /// Velocity of grain `i`, m/s.
+    pub fn velocity(&self, i: usize) -> Vector3<f64> {
+        self.bodies.x1[i] / self.dt
+    }
+
+    /// Kinetic energy, translational and rotational, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let b = &self.bodies;
+        (0..b.len())
+            .map(|i| {
+                0.5 * b.mass[i] * self.velocity(i).norm_squared()
+                    + 0.5 * b.inertia[i] * b.w0[i].norm_squared()
+            })
+            .sum()
+    }
+
+    /// Elastic energy stored in the intact beams, J.
+    pub fn elastic_energy(&self) -> f64 {
+        let b = &self.bodies;
+        let net = &self.net;
+        (0..net.len())
+            .filter(|&k| net.intact[k])
+            .map(|k| {
+                let (i, j) = (net.a[k] as usize, net.b[k] as usize);
+                let d = deformation(
+                    &net.section[k],
+                    &net.frames[k],
+                    b.pos[i],
+                    &b.q[i],
+                    b.pos[j],
+                    &b.q[j],
+                );
+                stored_energy(&net.section[k], &d)
+            })
+            .sum()
+    }
+
+    /// Advances one time step; returns the beams that broke in it, in beam order.
+    pub fn step(&mut self) -> Vec<BeamBreak> {
+        if !self.started {
+            self.start();
+        }
+        let dt = self.dt;
+        let b = &mut self.bodies;
+        // 1. Predict; keep the old state of what the corrector needs.
+        let old_q = b.q.clone();
+        let old_w = b.w0.clone();
+        // The rotation over the step from the Taylor series of ω at its start (the integral of
+        // the predictor's polynomial): `Δt (y0 + y1/2 + y2/3 + y3/4)`.
+        let forward: Vec<Vector3<f64>> = (0..b.len())
+            .map(|i| (b.w0[i] + b.w1[i] / 2.0 + b.w2[i] / 3.0 + b.w3[i] / 4.0) * dt)
+            .collect();
+        for i in 0..b.len() {
+            b.pos[i] += b.x1[i] + b.x2[i] + b.x3[i];
+            b.x1[i] += 2.0 * b.x2[i] + 3.0 * b.x3[i];
+            b.x2[i] += 3.0 * b.x3[i];
+            b.w0[i] += b.w1[i] + b.w2[i] + b.w3[i];
+            b.w1[i] += 2.0 * b.w2[i] + 3.0 * b.w3[i];
+            b.w2[i] += 3.0 * b.w3[i];
+            b.q[i] = UnitQuaternion::from_scaled_axis(forward[i]) * old_q[i];
+        }
+
+        // 2. Beam loads at the predicted state, one entry per beam.
+        let b = &self.bodies;
+        let velocity: Vec<Vector3<f64>> = b.x1.iter().map(|x| x / dt).collect();
+        let results = beam_loads(&self.net, &self.params, b, &b.pos, &b.q, &velocity, &b.w0);
+        for (k, (load, crit)) in results.into_iter().enumerate() {
+            self.loads[k] = load;
+            self.criteria[k] = crit;
+        }
+
+        // 3. Breaking: the beam is gone from this step on.
+        let mut breaks = Vec::new();
+        for k in 0..self.net.len() {
+            if let Some((value, dominant)) = self.criteria[k]
+                && value > 1.0
+            {
+                let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
+                let s = &self.net.section[k];
+                let d = deformation(s, &self.net.frames[k], b.pos[i], &b.q[i], b.pos[j], &b.q[j]);
+                let mid = (b.pos[i] + b.pos[j]) * 0.5;
+                breaks.push(BeamBreak {
+                    step: self.step + 1,
+                    beam: k as u32,
+                    midpoint: [mid.x, mid.y, mid.z],
+                    dominant,
+                    energy_j: stored_energy(s, &d),
+                });
+                self.net.intact[k] = false;
+                self.loads[k] = None;
+            }
+        }
+
+        // 4. Gather per grain in a fixed order.
+        let (force, moment) = self.gather();
+        self.force = force;
+        self.moment = moment;
+
+        // 5. Correct.
+        let b = &mut self.bodies;
+        for i in 0..b.len() {
+            if b.fixed[i] {
+                // Prescribed motion: undo the prediction's change of velocity.
+                b.x1[i] -= 2.0 * b.x2[i] + 3.0 * b.x3[i];
+                b.x2[i] = Vector3::zeros();
+                b.x3[i] = Vector3::zeros();
+                b.w1[i] = Vector3::zeros();
+                b.w2[i] = Vector3::zeros();
+                b.w3[i] = Vector3::zeros();
+                b.w0[i] = old_w[i];
+                b.q[i] = UnitQuaternion::from_scaled_axis(old_w[i] * dt) * old_q[i];
+                continue;
+            }
+            let delta = self.force[i] / b.mass[i] * (0.5 * dt * dt) - b.x2[i];
+            b.pos[i] += GEAR_C[0] * delta;
+            b.x1[i] += GEAR_C[1] * delta;
+            b.x2[i] += GEAR_C[2] * delta;
+            b.x3[i] += GEAR_C[3] * delta;
+            let delta = self.moment[i] / b.inertia[i] * dt - b.w1[i];
+            b.w0[i] += GEAR_C_FIRST_ORDER[0] * delta;
+            b.w1[i] += GEAR_C_FIRST_ORDER[1] * delta;
+            b.w2[i] += GEAR_C_FIRST_ORDER[2] * delta;
+            b.w3[i] += GEAR_C_FIRST_ORDER[3] * delta;
+            // The mean of the forward series from the start and the backward series from the
+            // corrected end of the step: fourth order in Δt.
+            let backward = (b.w0[i] - b.w1[i] / 2.0 + b.w2[i] / 3.0 - b.w3[i] / 4.0) * dt;
+            b.q[i] = UnitQuaternion::from_scaled_axis((forward[i] + backward) * 0.5) * old_q[i];
+        }
+        self.step += 1;
+        breaks
+    }
+}

@@ -1,0 +1,219 @@
+//! The bonded network's dynamics keeps the conservation laws (references.md, test 6) and
+//! breaks beams exactly when the criterion says (test 7):
+//! - a free cluster of 40 bonded grains, undamped, set vibrating at the default time step:
+//!   total energy (kinetic, rotational, beam) drifts by less than 1e-5 over 10⁴ steps; linear
+//!   momentum stays at zero to round-off; angular momentum changes by less than 1e-6 of the
+//!   scale `Σ m |r − c| |v| + I |ω|`;
+//! - the cluster spun rigidly feels no beam force beyond the centrifugal stretch: after
+//!   2 000 steps the stored energy is below 1e-7 of the kinetic energy (a beam resisting the
+//!   rotation itself would store ≈ 1e-3 of it);
+//! - a beam pulled at constant speed breaks on the first step at which `ε > ε_th`, not before;
+//! - 1 and 2 threads give the same bits.
+
+mod common;
+
+use crackle::bonds::network::BeamNetwork;
+use crackle::engine::{Bodies, Engine, EngineParams};
+use nalgebra::Vector3;
+use rand::{RngExt, SeedableRng};
+
+/// About 40 grains of the `small` sample around a point in its bulk, bonded by Delaunay
+/// beams, with small random velocities and spins of zero total momentum.
+fn cluster(params: EngineParams, seed: u64) -> Engine {
+    let (packing, _, config) = common::small();
+    let centre = Vector3::new(0.0, 0.0, 0.5 * packing.height_m);
+    let mut idx: Vec<usize> = (0..packing.len()).collect();
+    idx.sort_by(|&a, &b| {
+        (packing.positions[a] - centre)
+            .norm()
+            .total_cmp(&(packing.positions[b] - centre).norm())
+    });
+    idx.truncate(40);
+    let pos: Vec<Vector3<f64>> = idx.iter().map(|&i| packing.positions[i]).collect();
+    let rad: Vec<f64> = idx.iter().map(|&i| packing.radii[i]).collect();
+    let m = &config.material;
+    let net = BeamNetwork::delaunay(&pos, &rad, m.beam_youngs_modulus_pa, m.beam_poisson).unwrap();
+    let bodies = Bodies::at_rest(&pos, &rad, m.density_kg_m3);
+    let mut e = Engine::new(bodies, net, params);
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
+    // Speeds well inside the elastic range: 1e-4 of the bar wave speed √(E/ρ).
+    let v0 = 1e-4 * (m.beam_youngs_modulus_pa / m.density_kg_m3).sqrt();
+    let n = pos.len();
+    let mut v: Vec<Vector3<f64>> = (0..n)
+        .map(|_| {
+            Vector3::new(
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+            ) * v0
+        })
+        .collect();
+    let total_m: f64 = e.bodies.mass.iter().sum();
+    let p: Vector3<f64> = (0..n).map(|i| v[i] * e.bodies.mass[i]).sum();
+    for vi in &mut v {
+        *vi -= p / total_m;
+    }
+    for (i, vi) in v.iter().enumerate() {
+        e.set_velocity(i, *vi);
+    }
+    e
+}
+
+fn momenta(e: &Engine) -> (Vector3<f64>, Vector3<f64>, f64, f64) {
+    let b = &e.bodies;
+    let n = b.len();
+    let total_m: f64 = b.mass.iter().sum();
+    let c: Vector3<f64> = (0..n).map(|i| b.pos[i] * b.mass[i]).sum::<Vector3<f64>>() / total_m;
+    let p: Vector3<f64> = (0..n).map(|i| e.velocity(i) * b.mass[i]).sum();
+    let l: Vector3<f64> = (0..n)
+        .map(|i| (b.pos[i] - c).cross(&(e.velocity(i) * b.mass[i])) + b.w0[i] * b.inertia[i])
+        .sum();
+    let p_scale: f64 = (0..n).map(|i| e.velocity(i).norm() * b.mass[i]).sum();
+    let l_scale: f64 = (0..n)
+        .map(|i| {
+            (b.pos[i] - c).norm() * e.velocity(i).norm() * b.mass[i] + b.w0[i].norm() * b.inertia[i]
+        })
+        .sum();
+    (p, l, p_scale, l_scale)
+}
+
+#[test]
+fn undamped_cluster_conserves_energy_and_momentum() {
+    let params = EngineParams {
+        breaking: false,
+        ..EngineParams::default()
+    };
+    let mut e = cluster(params, 1);
+    let e0 = e.kinetic_energy() + e.elastic_energy();
+    let (_, l0, p_scale, l_scale) = momenta(&e);
+    let mut worst_l: f64 = 0.0;
+    for _ in 0..10_000 {
+        e.step();
+        let (p, l, _, _) = momenta(&e);
+        assert!(p.norm() < 1e-12 * p_scale, "linear momentum {p:?}");
+        worst_l = worst_l.max((l - l0).norm() / l_scale);
+    }
+    let e1 = e.kinetic_energy() + e.elastic_energy();
+    let drift = (e1 - e0).abs() / e0;
+    assert!(drift < 1e-5, "energy drift {drift:e} over 10⁴ steps");
+    assert!(worst_l < 1e-6, "angular momentum {worst_l:e} of its scale");
+    // The cluster did vibrate: energy went back and forth between the beams and the grains.
+    assert!(e.elastic_energy() > 1e-3 * e0);
+}
+
+#[test]
+fn rigid_spin_feels_no_beam_force() {
+    let mut e = cluster(EngineParams::default(), 2);
+    let n = e.bodies.len();
+    let total_m: f64 = e.bodies.mass.iter().sum();
+    let c: Vector3<f64> = (0..n)
+        .map(|i| e.bodies.pos[i] * e.bodies.mass[i])
+        .sum::<Vector3<f64>>()
+        / total_m;
+    // 200 rad/s: over the run the cluster turns by ≈ 1e-3 rad. Beams that resisted rotation
+    // itself would store ≈ (EI/L) θ² per beam, ≈ 1e-3 of the kinetic energy; what a correct
+    // element stores is the centrifugal stretch, ≈ (m ω² r)²/k per beam, ≈ 1e-9 of it.
+    let omega = Vector3::new(0.3, -0.5, 0.8).normalize() * 200.0;
+    for i in 0..n {
+        let v = omega.cross(&(e.bodies.pos[i] - c));
+        e.set_velocity(i, v);
+        e.set_angular_velocity(i, omega);
+    }
+    let k0 = e.kinetic_energy();
+    for _ in 0..2_000 {
+        assert!(e.step().is_empty(), "a beam broke under rigid rotation");
+    }
+    let elastic = e.elastic_energy();
+    assert!(
+        elastic < 1e-7 * k0,
+        "stored {elastic:e} J against kinetic {k0:e} J"
+    );
+}
+
+#[test]
+fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
+    let r = 1e-5;
+    let pos = [Vector3::zeros(), Vector3::new(2.0 * r, 0.0, 0.0)];
+    let rad = [r, r];
+    let net = BeamNetwork::from_edges(&pos, &rad, &[(0, 1)], 6e9, 0.2);
+    let mut e = Engine::new(
+        Bodies::at_rest(&pos, &rad, 3000.0),
+        net,
+        EngineParams::default(),
+    );
+    e.bodies.fixed = vec![true, true];
+    let l0 = 2.0 * r;
+    // Pull so that the strain threshold falls half-way between two steps: step n has
+    // ε = n v Δt / l0, and ε_th l0 / (v Δt) = 40.5.
+    let v = 0.003 * l0 / (40.5 * e.dt);
+    e.set_velocity(1, Vector3::new(v, 0.0, 0.0));
+    let mut broke_at = None;
+    for _ in 0..100 {
+        let breaks = e.step();
+        if let Some(b) = breaks.first() {
+            broke_at = Some(b.step);
+            assert_eq!(b.beam, 0);
+            assert_eq!(b.dominant, crackle::bonds::beam::Dominant::Stretching);
+            // The stored energy is that of the stretched beam: ½ k Δl².
+            let s = &e.net.section[0];
+            let dl = 41.0 * v * e.dt;
+            let want = 0.5 * s.axial_stiffness() * dl * dl;
+            assert!(
+                (b.energy_j - want).abs() < 1e-6 * want,
+                "{} vs {want}",
+                b.energy_j
+            );
+            break;
+        }
+    }
+    assert_eq!(
+        broke_at,
+        Some(41),
+        "must break at the first step with ε > ε_th"
+    );
+    assert!(!e.net.intact[0]);
+    e.step();
+    assert!(e.force[1].norm() == 0.0, "a broken beam exerts nothing");
+}
+
+#[test]
+fn one_and_two_threads_give_identical_trajectories() {
+    let run = |threads: usize| {
+        let params = EngineParams {
+            beam_damping_ratio: 0.05,
+            ..EngineParams::default()
+        };
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut e = cluster(params, 3);
+            // Strong enough to break some beams.
+            for i in 0..e.bodies.len() {
+                let v = e.velocity(i) * 200.0;
+                e.set_velocity(i, v);
+            }
+            let mut breaks = Vec::new();
+            for _ in 0..500 {
+                breaks.extend(e.step());
+            }
+            let bits: Vec<u64> = e
+                .bodies
+                .pos
+                .iter()
+                .flat_map(|p| [p.x, p.y, p.z])
+                .map(f64::to_bits)
+                .collect();
+            (bits, breaks)
+        })
+    };
+    let (a, breaks_a) = run(1);
+    let (b, breaks_b) = run(2);
+    assert!(
+        !breaks_a.is_empty(),
+        "no beam broke: the test would not exercise breaking"
+    );
+    assert!(a == b, "trajectories differ between 1 and 2 threads");
+    assert_eq!(breaks_a, breaks_b);
+}
