@@ -16,6 +16,9 @@ enum Stage {
     Sample,
     /// Delaunay tetrahedralization of the preset's sample (the beam network's edges).
     Bonds,
+    /// Steps of the bonded dynamics of the preset's sample (beams only: contacts and loading
+    /// are not in the engine yet).
+    Step,
 }
 
 #[derive(Debug, Args)]
@@ -28,6 +31,9 @@ pub struct BenchArgs {
     /// Repetitions (the fastest and the median are reported).
     #[arg(long, default_value_t = 3)]
     repeat: usize,
+    /// Steps to time (stage `step`), after 20 steps of warm-up.
+    #[arg(long, default_value_t = 200)]
+    steps: u64,
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
@@ -74,6 +80,61 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     config.preset.name(),
                     dropped as f64 / best,
                     best * 1e9 / steps as f64
+                );
+            }
+        }
+        Stage::Step => {
+            let (packing, _) = sediment(&config, &mut Silent);
+            let m = &config.material;
+            let net = crackle::bonds::network::BeamNetwork::delaunay(
+                &packing.positions,
+                &packing.radii,
+                m.beam_youngs_modulus_pa,
+                m.beam_poisson,
+            )?;
+            let beams = net.len();
+            let bodies = crackle::engine::Bodies::at_rest(
+                &packing.positions,
+                &packing.radii,
+                m.density_kg_m3,
+            );
+            let mut engine = crackle::engine::Engine::new(bodies, net, Default::default());
+            // A small uniform stretch rate so that the beams carry load.
+            for i in 0..packing.len() {
+                let v = packing.positions[i] * 1e-3;
+                engine.set_velocity(i, v);
+            }
+            for _ in 0..20 {
+                engine.step();
+            }
+            let t = Instant::now();
+            for _ in 0..args.steps {
+                engine.step();
+            }
+            let secs = t.elapsed().as_secs_f64();
+            let threads = rayon::current_num_threads();
+            let ns = secs * 1e9 / (args.steps as f64 * beams as f64);
+            let per_sec = args.steps as f64 / secs;
+            if args.json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "stage": "step",
+                        "preset": config.preset.name(),
+                        "particles": packing.len(),
+                        "beams": beams,
+                        "threads": threads,
+                        "steps": args.steps,
+                        "ns_per_beam_step": ns,
+                        "steps_per_sec": per_sec,
+                    })
+                );
+            } else {
+                println!(
+                    "step ({}): {} grains, {beams} beams, {threads} threads, {} steps: {ns:.1} ns per beam-step, {per_sec:.1} steps/s",
+                    config.preset.name(),
+                    packing.len(),
+                    args.steps
                 );
             }
         }
