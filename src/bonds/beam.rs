@@ -98,22 +98,26 @@ impl BeamFrames {
         q_a: &UnitQuaternion<f64>,
         q_b: &UnitQuaternion<f64>,
     ) -> Self {
-        let x = (r_b - r_a).normalize();
-        // Any transverse pair will do (the section is circular); take the most orthogonal
-        // world axis to build it, so it is well conditioned.
-        let helper = if x.x.abs() < 0.9 {
-            Vector3::x()
-        } else {
-            Vector3::y()
-        };
-        let y = x.cross(&helper).normalize();
-        let z = x.cross(&y);
-        let world = Matrix3::from_columns(&[x, y, z]);
+        let world = beam_basis(&(r_b - r_a).normalize());
         BeamFrames {
             body_a: q_a.to_rotation_matrix().matrix().transpose() * world,
             body_b: q_b.to_rotation_matrix().matrix().transpose() * world,
         }
     }
+}
+
+/// An orthonormal frame with its first axis along `axis` (unit). Any transverse pair will do
+/// (the section is circular); it is built from the world axis least aligned with the beam, so
+/// it is well conditioned.
+fn beam_basis(axis: &Vector3<f64>) -> Matrix3<f64> {
+    let helper = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let y = axis.cross(&helper).normalize();
+    let z = axis.cross(&y);
+    Matrix3::from_columns(&[*axis, y, z])
 }
 
 /// The co-rotated deformation of a beam.
@@ -310,14 +314,7 @@ pub fn stiffness_matrix(section: &BeamSection, axis: &Vector3<f64>) -> SMatrix<f
         }
     }
     // Rotate every 3×3 block to the world frame: K_world = T K_local Tᵀ.
-    let helper = if axis.x.abs() < 0.9 {
-        Vector3::x()
-    } else {
-        Vector3::y()
-    };
-    let y = axis.cross(&helper).normalize();
-    let z = axis.cross(&y);
-    let q = Matrix3::from_columns(&[*axis, y, z]);
+    let q = beam_basis(axis);
     let mut t = SMatrix::<f64, 12, 12>::zeros();
     for b in 0..4 {
         t.fixed_view_mut::<3, 3>(3 * b, 3 * b).copy_from(&q);

@@ -71,6 +71,24 @@ struct World<'a> {
     r_max: f64,
 }
 
+impl<'a> World<'a> {
+    fn new(
+        pos: &'a [Vector3<f64>],
+        rad: &'a [f64],
+        grid: &'a Grid,
+        half_width: f64,
+        r_max: f64,
+    ) -> Self {
+        World {
+            pos,
+            rad,
+            grid,
+            half_width,
+            r_max,
+        }
+    }
+}
+
 /// A settled grain close to the falling one.
 #[derive(Debug, Clone, Copy)]
 struct Neighbour {
@@ -149,13 +167,7 @@ pub fn sediment(config: &Config, progress: &mut dyn Progress) -> (Packing, Sedim
             .collect();
         let batch_start = pos.len();
         let results: Vec<Settled> = {
-            let world = World {
-                pos: &pos,
-                rad: &rad,
-                grid: &grid,
-                half_width: half,
-                r_max,
-            };
+            let world = World::new(&pos, &rad, &grid, half, r_max);
             drops
                 .par_iter()
                 .map(|&(r, x, y)| drop_grain(&world, &grain_params(r), config, x, y, skin))
@@ -166,13 +178,7 @@ pub fn sediment(config: &Config, progress: &mut dyn Progress) -> (Packing, Sedim
                 && (batch_start..pos.len()).any(|j| settled.near_path(pos[j], rad[j], r + skin));
             let settled = if conflict {
                 report.refollowed += 1;
-                let world = World {
-                    pos: &pos,
-                    rad: &rad,
-                    grid: &grid,
-                    half_width: half,
-                    r_max,
-                };
+                let world = World::new(&pos, &rad, &grid, half, r_max);
                 drop_grain(&world, &grain_params(r), config, x, y, skin)
             } else {
                 settled
