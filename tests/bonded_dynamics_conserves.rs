@@ -217,3 +217,108 @@ fn one_and_two_threads_give_identical_trajectories() {
     assert!(a == b, "trajectories differ between 1 and 2 threads");
     assert_eq!(breaks_a, breaks_b);
 }
+
+/// Cantilever first mode (references.md, test 3): a chain of 20 touching grains on 20 beams,
+/// the first grain clamped, released from its static deflection under a tip load, swings at
+/// the first eigenfrequency of the chain (`K φ = ω² M φ`, lumped masses and rotational
+/// inertias) within 1 %; and that frequency is the continuum's
+/// `f1 = (1.8751²/2π) √(EI/(μ L⁴))` (`μ = m/l0`) to within the chain's discreteness: each
+/// grain's mass sits at its centre, half a spacing beyond the middle of its beam, which for
+/// 20 grains lowers `f1` by ≈ (20/20.5)², i.e. 4.8 %; measured against that, within 3 %.
+#[test]
+fn cantilever_first_mode() {
+    use crackle::bonds::beam::{BeamSection, stiffness_matrix};
+    let n = 20;
+    let r = 1e-5;
+    let l0 = 2.0 * r;
+    let pos: Vec<Vector3<f64>> = (0..=n)
+        .map(|i| Vector3::new(i as f64 * l0, 0.0, 0.0))
+        .collect();
+    let rad = vec![r; n + 1];
+    let edges: Vec<(u32, u32)> = (0..n as u32).map(|i| (i, i + 1)).collect();
+    let net = BeamNetwork::from_edges(&pos, &rad, &edges, 6e9, 0.2);
+    let section: BeamSection = net.section[0];
+    let params = EngineParams {
+        breaking: false,
+        ..EngineParams::default()
+    };
+    let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);
+    e.bodies.fixed[0] = true;
+
+    // Static deflection under a small tip load, from the linear stiffness matrix.
+    let k = stiffness_matrix(&section, &Vector3::x());
+    let dofs = 6 * (n + 1);
+    let mut big = nalgebra::DMatrix::<f64>::zeros(dofs, dofs);
+    for el in 0..n {
+        for i in 0..12 {
+            for j in 0..12 {
+                big[(6 * el + i, 6 * el + j)] += k[(i, j)];
+            }
+        }
+    }
+    let free = dofs - 6;
+    let mut f = nalgebra::DVector::<f64>::zeros(free);
+    let ei = section.youngs * section.inertia;
+    let length = n as f64 * l0;
+    let tip = 1e-4 * l0; // deflection well inside the linear range
+    f[free - 6 + 1] = tip * 3.0 * ei / length.powi(3);
+    let u = big
+        .view((6, 6), (free, free))
+        .into_owned()
+        .lu()
+        .solve(&f)
+        .unwrap();
+    for g in 1..=n {
+        let o = 6 * (g - 1);
+        e.bodies.pos[g] += Vector3::new(u[o], u[o + 1], u[o + 2]);
+        e.bodies.q[g] =
+            nalgebra::UnitQuaternion::from_scaled_axis(Vector3::new(u[o + 3], u[o + 4], u[o + 5]));
+    }
+
+    // The chain's own first mode: M^{-1/2} K M^{-1/2} with lumped masses and inertias.
+    let kf = big.view((6, 6), (free, free)).into_owned();
+    let mass: Vec<f64> = (0..free)
+        .map(|d| {
+            if d % 6 < 3 {
+                e.bodies.mass[1]
+            } else {
+                e.bodies.inertia[1]
+            }
+        })
+        .collect();
+    let scaled =
+        nalgebra::DMatrix::from_fn(free, free, |i, j| kf[(i, j)] / (mass[i] * mass[j]).sqrt());
+    let omega2 = scaled
+        .symmetric_eigen()
+        .eigenvalues
+        .iter()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    let f_chain = omega2.sqrt() / (2.0 * std::f64::consts::PI);
+    let mu = e.bodies.mass[1] / l0;
+    let f1 = 1.8751f64.powi(2) / (2.0 * std::f64::consts::PI) * (ei / (mu * length.powi(4))).sqrt();
+    let steps = (3.5 / f1 / e.dt) as usize;
+    let mut crossings = Vec::new();
+    let mut prev = e.bodies.pos[n].y;
+    for s in 0..steps {
+        e.step();
+        let y = e.bodies.pos[n].y;
+        if prev < 0.0 && y >= 0.0 {
+            // Upward zero crossing, interpolated within the step.
+            crossings.push((s as f64 + prev / (prev - y)) * e.dt);
+        }
+        prev = y;
+    }
+    assert!(crossings.len() >= 3, "{} crossings", crossings.len());
+    let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let measured = 1.0 / period;
+    assert!(
+        (measured / f_chain - 1.0).abs() < 0.01,
+        "f1 {measured:.1} Hz vs the chain's {f_chain:.1} Hz"
+    );
+    let continuum = f1 * (n as f64 / (n as f64 + 0.5)).powi(2);
+    assert!(
+        (measured / continuum - 1.0).abs() < 0.03,
+        "f1 {measured:.1} Hz vs {continuum:.1} Hz (continuum {f1:.1} Hz)"
+    );
+}
