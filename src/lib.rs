@@ -13,6 +13,7 @@
 pub mod analysis;
 pub mod bonds;
 pub mod config;
+pub mod contacts;
 pub mod engine;
 pub mod error;
 pub mod integrate;

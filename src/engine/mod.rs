@@ -25,7 +25,9 @@ use crate::bonds::beam::{
     BeamLoad, BreakThresholds, Dominant, break_criterion, deformation, elastic_load, stored_energy,
 };
 use crate::bonds::network::BeamNetwork;
+use crate::contacts::{ContactList, ContactParams, hertz_normal, hertz_stiffness};
 use crate::integrate::gear::GEAR_C;
+use std::collections::HashSet;
 
 /// Corrector weights of the four-value Gear scheme for a first-order equation
 /// (`ω̇ = M/I`), applied to `Δt ω̇_new − y1`.
@@ -132,6 +134,8 @@ pub struct EngineParams {
     pub thresholds: BreakThresholds,
     /// Whether beams break at all. Default true.
     pub breaking: bool,
+    /// Damped Hertz contacts between unbonded grains; `None` (the default) for none.
+    pub contacts: Option<ContactParams>,
 }
 
 impl Default for EngineParams {
@@ -141,6 +145,7 @@ impl Default for EngineParams {
             beam_damping_ratio: 0.0,
             thresholds: BreakThresholds::default(),
             breaking: true,
+            contacts: None,
         }
     }
 }
@@ -172,6 +177,12 @@ pub struct Engine {
     incidence: Vec<(u32, bool)>,
     /// Whether the Gear derivatives have been started from the current state.
     started: bool,
+    /// Contact candidates.
+    contact_list: ContactList,
+    /// Force of each candidate pair on its first grain (the second feels the opposite).
+    contact_force: Vec<Vector3<f64>>,
+    /// Pairs held by an intact beam (they feel no contact force).
+    bonded: HashSet<(u32, u32)>,
 }
 
 /// Largest angular frequency of any beam channel over its grains.
@@ -242,9 +253,46 @@ fn beam_loads(
 }
 
 impl Engine {
-    /// Each grain's force and moment from its beams' current loads (and the external force),
-    /// summed in a fixed order.
+    /// Contact forces of the candidate pairs at positions `pos` and velocities `vel`, one
+    /// entry per pair (rebuilding the candidates first if they are stale).
+    fn update_contacts(&mut self, pos: &[Vector3<f64>], vel: &[Vector3<f64>]) {
+        let Some(cp) = self.params.contacts else {
+            return;
+        };
+        if self.contact_list.stale(pos, cp.skin) {
+            let bonded = &self.bonded;
+            self.contact_list
+                .rebuild(pos, &self.bodies.radius, cp.skin, |a, b| {
+                    bonded.contains(&(a, b))
+                });
+        }
+        let radius = &self.bodies.radius;
+        self.contact_force = self
+            .contact_list
+            .pairs
+            .par_iter()
+            .map(|&(i, j)| {
+                let (i, j) = (i as usize, j as usize);
+                let d = pos[i] - pos[j];
+                let dist = d.norm();
+                let xi = radius[i] + radius[j] - dist;
+                if xi <= 0.0 {
+                    return Vector3::zeros();
+                }
+                let n = d / dist;
+                let xi_dot = -(vel[i] - vel[j]).dot(&n);
+                let k = hertz_stiffness(cp.youngs, cp.poisson, radius[i], radius[j]);
+                n * hertz_normal(k, cp.damping, xi, xi_dot)
+            })
+            .collect();
+    }
+
+    /// Each grain's force and moment from its beams' current loads, its contacts and the
+    /// external force, summed in a fixed order.
     fn gather(&self) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let contact_force = &self.contact_force;
+        let cl = &self.contact_list;
+        let with_contacts = self.params.contacts.is_some() && contact_force.len() == cl.pairs.len();
         let loads = &self.loads;
         let offsets = &self.offsets;
         let incidence = &self.incidence;
@@ -262,6 +310,16 @@ impl Engine {
                         } else {
                             f += load.force_b;
                             m += load.moment_b;
+                        }
+                    }
+                }
+                if with_contacts {
+                    for &(k, first) in &cl.incidence[cl.offsets[i]..cl.offsets[i + 1]] {
+                        let c = contact_force[k as usize];
+                        if first {
+                            f += c;
+                        } else {
+                            f -= c;
                         }
                     }
                 }
@@ -290,6 +348,7 @@ impl Engine {
             for (k, (load, _)) in results.into_iter().enumerate() {
                 engine.loads[k] = load;
             }
+            engine.update_contacts(&pos, &vel);
             let (f, m) = engine.gather();
             let b = &engine.bodies;
             let a: Vec<Vector3<f64>> = (0..n).map(|i| f[i] / b.mass[i]).collect();
@@ -356,7 +415,14 @@ impl Engine {
             offsets,
             incidence,
             started: false,
+            contact_list: ContactList::default(),
+            contact_force: Vec::new(),
+            bonded: HashSet::new(),
         };
+        engine.bonded = (0..engine.net.len())
+            .filter(|&k| engine.net.intact[k])
+            .map(|k| (engine.net.a[k], engine.net.b[k]))
+            .collect();
         engine.set_dt(dt);
         engine
     }
@@ -454,6 +520,7 @@ impl Engine {
         let b = &self.bodies;
         let velocity: Vec<Vector3<f64>> = b.x1.iter().map(|x| x / dt).collect();
         let results = beam_loads(&self.net, &self.params, b, &b.pos, &b.q, &velocity, &b.w0);
+        let predicted = b.pos.clone();
         for (k, (load, crit)) in results.into_iter().enumerate() {
             self.loads[k] = load;
             self.criteria[k] = crit;
@@ -478,8 +545,12 @@ impl Engine {
                 });
                 self.net.intact[k] = false;
                 self.loads[k] = None;
+                // The pair becomes a contact candidate at the next rebuild, forced now.
+                self.bonded.remove(&(self.net.a[k], self.net.b[k]));
+                self.contact_list = ContactList::default();
             }
         }
+        self.update_contacts(&predicted, &velocity);
 
         // 4. Gather per grain in a fixed order.
         let (force, moment) = self.gather();
