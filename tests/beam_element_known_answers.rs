@@ -19,6 +19,8 @@ use crackle::bonds::beam::{
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3};
 
+mod common;
+
 const R: f64 = 1e-5;
 /// Deformation for the gradient check. The element is the energy's gradient to first order in
 /// the deformation: the mismatch grows linearly with it (1.8e-4 of the moment at 1e-3).
@@ -302,19 +304,8 @@ fn cantilever_chain_tip_deflection_and_rotation() {
     let n = 10;
     let l0 = 2.0 * R;
     let section = BeamSection::new(R, R, l0, 6e9, 0.2);
-    let axis = Vector3::x();
-    let k = stiffness_matrix(&section, &axis);
-    let dofs = 6 * (n + 1);
-    let mut big = nalgebra::DMatrix::<f64>::zeros(dofs, dofs);
-    for e in 0..n {
-        for i in 0..12 {
-            for j in 0..12 {
-                big[(6 * e + i, 6 * e + j)] += k[(i, j)];
-            }
-        }
-    }
-    let free = dofs - 6;
-    let kf = big.view((6, 6), (free, free)).into_owned();
+    let kf = common::clamped_chain_stiffness(&section, n);
+    let free = kf.nrows();
     let ei = section.youngs * section.inertia;
     let length = n as f64 * l0;
     let p = 1e-3;

@@ -227,7 +227,7 @@ fn one_and_two_threads_give_identical_trajectories() {
 /// 20 grains lowers `f1` by ≈ (20/20.5)², i.e. 4.8 %; measured against that, within 3 %.
 #[test]
 fn cantilever_first_mode() {
-    use crackle::bonds::beam::{BeamSection, stiffness_matrix};
+    use crackle::bonds::beam::BeamSection;
     let n = 20;
     let r = 1e-5;
     let l0 = 2.0 * r;
@@ -246,28 +246,14 @@ fn cantilever_first_mode() {
     e.bodies.fixed[0] = true;
 
     // Static deflection under a small tip load, from the linear stiffness matrix.
-    let k = stiffness_matrix(&section, &Vector3::x());
-    let dofs = 6 * (n + 1);
-    let mut big = nalgebra::DMatrix::<f64>::zeros(dofs, dofs);
-    for el in 0..n {
-        for i in 0..12 {
-            for j in 0..12 {
-                big[(6 * el + i, 6 * el + j)] += k[(i, j)];
-            }
-        }
-    }
-    let free = dofs - 6;
+    let kf = common::clamped_chain_stiffness(&section, n);
+    let free = kf.nrows();
     let mut f = nalgebra::DVector::<f64>::zeros(free);
     let ei = section.youngs * section.inertia;
     let length = n as f64 * l0;
     let tip = 1e-4 * l0; // deflection well inside the linear range
     f[free - 6 + 1] = tip * 3.0 * ei / length.powi(3);
-    let u = big
-        .view((6, 6), (free, free))
-        .into_owned()
-        .lu()
-        .solve(&f)
-        .unwrap();
+    let u = kf.clone().lu().solve(&f).unwrap();
     for g in 1..=n {
         let o = 6 * (g - 1);
         e.bodies.pos[g] += Vector3::new(u[o], u[o + 1], u[o + 2]);
@@ -276,7 +262,6 @@ fn cantilever_first_mode() {
     }
 
     // The chain's own first mode: M^{-1/2} K M^{-1/2} with lumped masses and inertias.
-    let kf = big.view((6, 6), (free, free)).into_owned();
     let mass: Vec<f64> = (0..free)
         .map(|d| {
             if d % 6 < 3 {

@@ -52,3 +52,22 @@ pub fn temp_dir(name: &str) -> PathBuf {
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
+
+/// The stiffness matrix of a straight chain of `n` equal beams along x (`6(n+1)` degrees of
+/// freedom), with grain 0 clamped: the rows and columns of the free grains 1..=n.
+pub fn clamped_chain_stiffness(
+    section: &crackle::bonds::beam::BeamSection,
+    n: usize,
+) -> nalgebra::DMatrix<f64> {
+    let k = crackle::bonds::beam::stiffness_matrix(section, &nalgebra::Vector3::x());
+    let dofs = 6 * (n + 1);
+    let mut big = nalgebra::DMatrix::<f64>::zeros(dofs, dofs);
+    for e in 0..n {
+        for i in 0..12 {
+            for j in 0..12 {
+                big[(6 * e + i, 6 * e + j)] += k[(i, j)];
+            }
+        }
+    }
+    big.view((6, 6), (dofs - 6, dofs - 6)).into_owned()
+}
