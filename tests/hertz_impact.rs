@@ -28,6 +28,8 @@ fn impact(v0: f64, a: f64) -> (f64, f64, f64) {
             poisson: NU,
             damping: a,
             skin: 0.5 * R,
+            friction: 0.0,
+            tangential_ratio: 2.0 / 7.0,
         }),
         ..EngineParams::default()
     };

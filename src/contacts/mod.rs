@@ -6,7 +6,8 @@
 //!
 //! Candidates come from a Verlet list: all unbonded pairs closer than `R_i + R_j + skin`,
 //! found with a cell grid and rebuilt when some grain has moved half a skin since the last
-//! build. (The tangential Cundall–Strack force of the compression stage is not here yet.)
+//! build. A tangential Cundall–Strack spring with a Coulomb cap (`μ F_n`) acts when
+//! `friction > 0`; its accumulated displacement is kept per pair, across rebuilds.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -24,6 +25,39 @@ pub struct ContactParams {
     pub damping: f64,
     /// Verlet skin, m.
     pub skin: f64,
+    /// Coulomb friction coefficient `μ` of the tangential force; 0 for none (as during
+    /// sedimentation).
+    pub friction: f64,
+    /// Tangential stiffness as a fraction of the Hertz normal tangent stiffness
+    /// `1.5 k_p √ξ`. The paper does not give it; 2/7 is the usual choice (equal normal and
+    /// tangential oscillation periods for a sphere).
+    pub tangential_ratio: f64,
+}
+
+/// The tangential (Cundall–Strack) force of a contact: a spring on the accumulated tangential
+/// displacement `history` (updated in place), capped at `μ F_n` (sliding). `n` is the unit
+/// normal from j to i, `v_t` the tangential relative velocity of the contact points.
+/// Returns the force on grain i.
+pub fn cundall_strack(
+    history: &mut Vector3<f64>,
+    n: &Vector3<f64>,
+    v_t: &Vector3<f64>,
+    dt: f64,
+    k_t: f64,
+    mu: f64,
+    f_normal: f64,
+) -> Vector3<f64> {
+    // Keep the spring in the current tangent plane as the contact turns.
+    *history -= n * n.dot(history);
+    *history += v_t * dt;
+    let mut f = -*history * k_t;
+    let limit = mu * f_normal;
+    let magnitude = f.norm();
+    if magnitude > limit {
+        f *= limit / magnitude;
+        *history = -f / k_t;
+    }
+    f
 }
 
 /// `k_p = 2 E √R_eff / (3(1 − ν²))` of a pair of radii `r_i`, `r_j`.
@@ -50,6 +84,8 @@ pub struct ContactList {
     pub offsets: Vec<usize>,
     /// See `offsets`.
     pub incidence: Vec<(u32, bool)>,
+    /// Accumulated tangential displacement of each pair, m (kept across rebuilds).
+    pub history: Vec<Vector3<f64>>,
 }
 
 impl ContactList {
@@ -122,6 +158,18 @@ impl ContactList {
             incidence[fill[b as usize]] = (k as u32, false);
             fill[b as usize] += 1;
         }
+        // Carry the tangential history of the pairs that stay (both lists are sorted).
+        let mut history = vec![Vector3::zeros(); pairs.len()];
+        let mut o = 0;
+        for (k, p) in pairs.iter().enumerate() {
+            while o < self.pairs.len() && self.pairs[o] < *p {
+                o += 1;
+            }
+            if o < self.pairs.len() && self.pairs[o] == *p {
+                history[k] = self.history[o];
+            }
+        }
+        self.history = history;
         self.pairs = pairs;
         self.offsets = count;
         self.incidence = incidence;

@@ -25,7 +25,7 @@ use crate::bonds::beam::{
     BeamLoad, BreakThresholds, Dominant, break_criterion, deformation, elastic_load, stored_energy,
 };
 use crate::bonds::network::BeamNetwork;
-use crate::contacts::{ContactList, ContactParams, hertz_normal, hertz_stiffness};
+use crate::contacts::{ContactList, ContactParams, cundall_strack, hertz_normal, hertz_stiffness};
 use crate::integrate::gear::GEAR_C;
 use std::collections::HashSet;
 
@@ -181,6 +181,8 @@ pub struct Engine {
     contact_list: ContactList,
     /// Force of each candidate pair on its first grain (the second feels the opposite).
     contact_force: Vec<Vector3<f64>>,
+    /// Moments of each candidate pair's tangential force on its two grains.
+    contact_moment: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// Pairs held by an intact beam (they feel no contact force).
     bonded: HashSet<(u32, u32)>,
 }
@@ -202,6 +204,10 @@ fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+/// One contact's force on its first grain, its moments on the two grains, and its updated
+/// tangential history.
+type ContactResult = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
 
 /// One beam's load this step (`None` once broken) and its breaking criterion (`None` when
 /// not elongated).
@@ -255,7 +261,13 @@ fn beam_loads(
 impl Engine {
     /// Contact forces of the candidate pairs at positions `pos` and velocities `vel`, one
     /// entry per pair (rebuilding the candidates first if they are stale).
-    fn update_contacts(&mut self, pos: &[Vector3<f64>], vel: &[Vector3<f64>]) {
+    fn update_contacts(
+        &mut self,
+        pos: &[Vector3<f64>],
+        vel: &[Vector3<f64>],
+        w: &[Vector3<f64>],
+        commit: bool,
+    ) {
         let Some(cp) = self.params.contacts else {
             return;
         };
@@ -267,32 +279,56 @@ impl Engine {
                 });
         }
         let radius = &self.bodies.radius;
-        self.contact_force = self
-            .contact_list
+        let dt = self.dt;
+        let cl = &self.contact_list;
+        let results: Vec<ContactResult> = cl
             .pairs
             .par_iter()
-            .map(|&(i, j)| {
+            .zip(&cl.history)
+            .map(|(&(i, j), &history)| {
+                let zero = Vector3::zeros();
                 let (i, j) = (i as usize, j as usize);
                 let d = pos[i] - pos[j];
                 let dist = d.norm();
                 let xi = radius[i] + radius[j] - dist;
                 if xi <= 0.0 {
-                    return Vector3::zeros();
+                    return (zero, zero, zero, zero);
                 }
                 let n = d / dist;
                 let xi_dot = -(vel[i] - vel[j]).dot(&n);
                 let k = hertz_stiffness(cp.youngs, cp.poisson, radius[i], radius[j]);
-                n * hertz_normal(k, cp.damping, xi, xi_dot)
+                let f_n = hertz_normal(k, cp.damping, xi, xi_dot);
+                if cp.friction <= 0.0 {
+                    return (n * f_n, zero, zero, zero);
+                }
+                // Velocities of the two grains' material at the contact point.
+                let v_rel = (vel[i] + w[i].cross(&(-n * radius[i])))
+                    - (vel[j] + w[j].cross(&(n * radius[j])));
+                let v_t = v_rel - n * n.dot(&v_rel);
+                let k_t = cp.tangential_ratio * 1.5 * k * xi.sqrt();
+                let mut h = history;
+                let f_t = cundall_strack(&mut h, &n, &v_t, dt, k_t, cp.friction, f_n);
+                let m_i = (-n * radius[i]).cross(&f_t);
+                let m_j = (n * radius[j]).cross(&(-f_t));
+                (n * f_n + f_t, m_i, m_j, h)
             })
             .collect();
+        self.contact_force = results.iter().map(|r| r.0).collect();
+        self.contact_moment = results.iter().map(|r| (r.1, r.2)).collect();
+        if commit {
+            self.contact_list.history = results.iter().map(|r| r.3).collect();
+        }
     }
 
     /// Each grain's force and moment from its beams' current loads, its contacts and the
     /// external force, summed in a fixed order.
     fn gather(&self) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
         let contact_force = &self.contact_force;
+        let contact_moment = &self.contact_moment;
         let cl = &self.contact_list;
-        let with_contacts = self.params.contacts.is_some() && contact_force.len() == cl.pairs.len();
+        let with_contacts = self.params.contacts.is_some()
+            && contact_force.len() == cl.pairs.len()
+            && contact_moment.len() == cl.pairs.len();
         let loads = &self.loads;
         let offsets = &self.offsets;
         let incidence = &self.incidence;
@@ -316,10 +352,13 @@ impl Engine {
                 if with_contacts {
                     for &(k, first) in &cl.incidence[cl.offsets[i]..cl.offsets[i + 1]] {
                         let c = contact_force[k as usize];
+                        let (m_first, m_second) = contact_moment[k as usize];
                         if first {
                             f += c;
+                            m += m_first;
                         } else {
                             f -= c;
+                            m += m_second;
                         }
                     }
                 }
@@ -348,7 +387,7 @@ impl Engine {
             for (k, (load, _)) in results.into_iter().enumerate() {
                 engine.loads[k] = load;
             }
-            engine.update_contacts(&pos, &vel);
+            engine.update_contacts(&pos, &vel, &w, false);
             let (f, m) = engine.gather();
             let b = &engine.bodies;
             let a: Vec<Vector3<f64>> = (0..n).map(|i| f[i] / b.mass[i]).collect();
@@ -417,6 +456,7 @@ impl Engine {
             started: false,
             contact_list: ContactList::default(),
             contact_force: Vec::new(),
+            contact_moment: Vec::new(),
             bonded: HashSet::new(),
         };
         engine.bonded = (0..engine.net.len())
@@ -550,7 +590,8 @@ impl Engine {
                 self.contact_list = ContactList::default();
             }
         }
-        self.update_contacts(&predicted, &velocity);
+        let spin = self.bodies.w0.clone();
+        self.update_contacts(&predicted, &velocity, &spin, true);
 
         // 4. Gather per grain in a fixed order.
         let (force, moment) = self.gather();

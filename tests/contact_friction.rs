@@ -1,0 +1,98 @@
+//! Tangential contact force (model.md §4: Cundall–Strack spring with a Coulomb limit μ).
+//! Two unbonded grains pressed together with a fixed overlap; one is dragged sideways at
+//! constant speed. Known answers: the tangential force first grows as `k_t s` with the slide
+//! `s` (`k_t = ratio · 1.5 k_p √ξ`), to 1e-3; once sliding it stays at `μ F_n` to 1e-9,
+//! opposing the drag; its moment on the grain is `(−R n) × F_t`; without friction there is no
+//! tangential force at all.
+
+use crackle::bonds::network::BeamNetwork;
+use crackle::contacts::{ContactParams, hertz_stiffness};
+use crackle::engine::{Bodies, Engine, EngineParams};
+use nalgebra::Vector3;
+
+const R: f64 = 1e-5;
+
+/// Per step: slide, overlap, normal force, tangential force, normal, moment on the grain.
+type Sample = (f64, f64, f64, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+fn dragged(friction: f64) -> Vec<Sample> {
+    let xi0 = 1e-3 * R;
+    let pos = [Vector3::zeros(), Vector3::new(2.0 * R - xi0, 0.0, 0.0)];
+    let rad = [R, R];
+    let params = EngineParams {
+        contacts: Some(ContactParams {
+            youngs: 3e9,
+            poisson: 0.2,
+            damping: 0.0,
+            skin: 0.5 * R,
+            friction,
+            tangential_ratio: 2.0 / 7.0,
+        }),
+        ..EngineParams::default()
+    };
+    let net = BeamNetwork::from_edges(&pos, &rad, &[], 6e9, 0.2);
+    let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);
+    e.bodies.fixed = vec![true, true];
+    e.set_dt(1e-9);
+    let v = 1e-3 * R / (400.0 * e.dt); // slides 1e-3 R in 400 steps
+    e.set_velocity(1, Vector3::new(0.0, v, 0.0));
+    let mut out = Vec::new();
+    for step in 1..=2000 {
+        e.step();
+        let d = e.bodies.pos[1] - e.bodies.pos[0];
+        let n = d.normalize();
+        let f = e.force[1];
+        let f_t = f - n * n.dot(&f);
+        let xi = 2.0 * R - d.norm();
+        let slide = step as f64 * v * e.dt;
+        out.push((slide, xi, n.dot(&f), f_t, n, e.moment[1]));
+    }
+    out
+}
+
+#[test]
+fn stick_then_slide_at_the_coulomb_limit() {
+    let mu = 0.7;
+    let k = hertz_stiffness(3e9, 0.2, R, R);
+    let track = dragged(mu);
+    let mut slid = false;
+    for (slide, xi, f_n, f_t, n, moment) in &track {
+        let k_t = 2.0 / 7.0 * 1.5 * k * xi.sqrt();
+        let limit = mu * f_n;
+        assert!(
+            (f_n / (k * xi.powf(1.5)) - 1.0).abs() < 1e-9,
+            "normal force"
+        );
+        if k_t * slide < 0.99 * limit {
+            assert!(
+                (f_t.norm() / (k_t * slide) - 1.0).abs() < 1e-3,
+                "stick: {} vs {}",
+                f_t.norm(),
+                k_t * slide
+            );
+        } else if k_t * slide > 1.01 * limit {
+            slid = true;
+            assert!(
+                (f_t.norm() / limit - 1.0).abs() < 1e-9,
+                "slide: {} vs {limit}",
+                f_t.norm()
+            );
+        }
+        if f_t.norm() > 0.0 {
+            assert!(f_t.y < 0.0, "the friction force must oppose the drag");
+            let want = (-n * R).cross(f_t);
+            assert!(
+                (moment - want).norm() <= 1e-9 * want.norm(),
+                "moment {moment:?} vs {want:?}"
+            );
+        }
+    }
+    assert!(slid, "the drag never reached the Coulomb limit");
+}
+
+#[test]
+fn no_friction_no_tangential_force() {
+    for (_, _, _, f_t, _, moment) in dragged(0.0) {
+        assert!(f_t.norm() < 1e-12 && moment.norm() == 0.0);
+    }
+}
