@@ -132,3 +132,69 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `crackle export` writes the bonded sample: a LAMMPS `bpm/sphere` data file whose header
+/// counts match its `Atoms` and `Bonds` sections (6–7.5 beams per grain), and a VTK file
+/// with as many points and lines; `--sample DIR` reuses a saved sample.
+#[test]
+fn export_writes_lammps_and_vtk() {
+    let dir = common::temp_dir("cli-export");
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let sample = dir.join("sample");
+    let ok = crackle()
+        .args(["sample", "--quiet", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&sample)
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let data = dir.join("out/sample.data");
+    let vtk = dir.join("out/sample.vtk");
+    let ok = crackle()
+        .args(["export", "--quiet", "--sample"])
+        .arg(&sample)
+        .arg("--lammps")
+        .arg(&data)
+        .arg("--vtk")
+        .arg(&vtk)
+        .status()
+        .unwrap();
+    assert!(ok.success());
+    let text = std::fs::read_to_string(&data).unwrap();
+    let header = |word: &str| -> usize {
+        text.lines()
+            .find(|l| l.ends_with(word))
+            .and_then(|l| l.split_whitespace().next())
+            .and_then(|n| n.parse().ok())
+            .unwrap()
+    };
+    let (atoms, bonds) = (header(" atoms"), header(" bonds"));
+    let section = |name: &str| -> usize {
+        text.split(name)
+            .nth(1)
+            .unwrap()
+            .lines()
+            .skip_while(|l| l.trim().is_empty())
+            .take_while(|l| !l.trim().is_empty())
+            .count()
+    };
+    assert_eq!(section("Atoms # bpm/sphere"), atoms);
+    assert_eq!(section("\nBonds\n"), bonds);
+    let grains = std::fs::read_to_string(sample.join("packing.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert_eq!(atoms, grains);
+    let per_grain = bonds as f64 / atoms as f64;
+    assert!(
+        (6.0..=7.5).contains(&per_grain),
+        "{per_grain} beams per grain"
+    );
+    let v = std::fs::read_to_string(&vtk).unwrap();
+    assert!(v.contains(&format!("POINTS {atoms} double")));
+    assert!(v.contains(&format!("LINES {bonds} {}", 3 * bonds)));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -2,6 +2,7 @@
 //! (command line > config file > preset > defaults) and calling the library.
 
 mod bench;
+mod export;
 mod progress;
 mod sample;
 
@@ -25,6 +26,8 @@ enum Command {
     Sample(sample::SampleArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
+    /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
+    Export(export::ExportArgs),
     /// Print the resolved configuration as TOML (every parameter, usable with --config).
     Config(ConfigArgs),
 }
@@ -117,6 +120,7 @@ pub fn main() -> Result<()> {
     match cli.command {
         Command::Sample(args) => sample::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Export(args) => export::run(args),
         Command::Config(args) => {
             let config = args.common.resolve()?;
             print!("{}", config.to_toml());
