@@ -187,11 +187,31 @@ pub fn deformation(
     r_b: Vector3<f64>,
     q_b: &UnitQuaternion<f64>,
 ) -> Deformation {
+    deformation_rotated(
+        section,
+        frames,
+        r_a,
+        q_a.to_rotation_matrix().matrix(),
+        r_b,
+        q_b.to_rotation_matrix().matrix(),
+    )
+}
+
+/// [`deformation`] with the grains' orientations given as rotation matrices (body → world),
+/// for callers that convert each grain's quaternion once rather than once per beam.
+pub fn deformation_rotated(
+    section: &BeamSection,
+    frames: &BeamFrames,
+    r_a: Vector3<f64>,
+    rot_a: &Matrix3<f64>,
+    r_b: Vector3<f64>,
+    rot_b: &Matrix3<f64>,
+) -> Deformation {
     let chord = r_b - r_a;
     let length = chord.norm();
     let axis = chord / length;
-    let a = q_a.to_rotation_matrix().matrix() * frames.body_a;
-    let b = q_b.to_rotation_matrix().matrix() * frames.body_b;
+    let a = rot_a * frames.body_a;
+    let b = rot_b * frames.body_b;
     let theta_a = axis.cross(&a.column(0).into_owned());
     let theta_b = axis.cross(&b.column(0).into_owned());
     let relative: Vector3<f64> = (0..3)

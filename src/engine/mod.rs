@@ -15,14 +15,16 @@
 //! 5. correct (Gear), fixed grains excepted; orientations turn by the mean of the forward
 //!    (from the old state) and backward (from the corrected state) integrals of `ω(t)`.
 //!
-//! Contacts between unbonded grains and the loading of the compression test come later.
+//! Contacts between unbonded grains (see [`crate::contacts`]) join the gather; the loading of
+//! the compression test comes later.
 
-use nalgebra::{UnitQuaternion, Vector3};
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::bonds::beam::{
-    BeamLoad, BreakThresholds, Dominant, break_criterion, deformation, elastic_load, stored_energy,
+    BeamLoad, BreakThresholds, Dominant, break_criterion, deformation, deformation_rotated,
+    elastic_load, stored_energy,
 };
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{ContactList, ContactParams, cundall_strack, hertz_normal, hertz_stiffness};
@@ -225,6 +227,11 @@ fn beam_loads(
     vel: &[Vector3<f64>],
     w: &[Vector3<f64>],
 ) -> Vec<BeamResult> {
+    // Each grain's orientation as a matrix once, not once per beam end.
+    let rot: Vec<Matrix3<f64>> = q
+        .par_iter()
+        .map(|q| q.to_rotation_matrix().into_inner())
+        .collect();
     (0..net.len())
         .into_par_iter()
         .map(|k| {
@@ -233,7 +240,7 @@ fn beam_loads(
             }
             let (i, j) = (net.a[k] as usize, net.b[k] as usize);
             let s = &net.section[k];
-            let d = deformation(s, &net.frames[k], pos[i], &q[i], pos[j], &q[j]);
+            let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
             let mut load = elastic_load(s, &d);
             if params.beam_damping_ratio > 0.0 {
                 // Dashpots on the elongation rate and on the relative angular velocity.
