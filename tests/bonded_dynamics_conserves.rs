@@ -1,7 +1,8 @@
 //! The bonded network's dynamics keeps the conservation laws (references.md, test 6) and
 //! breaks beams exactly when the criterion says (test 7):
 //! - a free cluster of 40 bonded grains, undamped, set vibrating at the default time step:
-//!   total energy (kinetic, rotational, beam) drifts by less than 1e-5 over 10⁴ steps; linear
+//!   with Gear the total energy (kinetic, rotational, beam) drifts by less than 1e-5 over 10⁴
+//!   steps; with velocity Verlet it oscillates within 1e-3 and does not grow; for both, linear
 //!   momentum stays at zero to round-off; angular momentum changes by less than 1e-6 of the
 //!   scale `Σ m |r − c| |v| + I |ω|`;
 //! - the cluster spun rigidly feels no beam force beyond the centrifugal stretch: after
@@ -13,7 +14,7 @@
 mod common;
 
 use crackle::bonds::network::BeamNetwork;
-use crackle::engine::{Bodies, Engine, EngineParams};
+use crackle::engine::{Bodies, Engine, EngineParams, Integrator};
 use nalgebra::Vector3;
 use rand::{RngExt, SeedableRng};
 
@@ -79,24 +80,51 @@ fn momenta(e: &Engine) -> (Vector3<f64>, Vector3<f64>, f64, f64) {
 
 #[test]
 fn undamped_cluster_conserves_energy_and_momentum() {
+    for integrator in [Integrator::Gear, Integrator::Verlet] {
+        undamped_cluster(integrator);
+    }
+}
+
+fn undamped_cluster(integrator: Integrator) {
     let params = EngineParams {
         breaking: false,
+        integrator,
         ..EngineParams::default()
     };
     let mut e = cluster(params, 1);
     let e0 = e.kinetic_energy() + e.elastic_energy();
     let (_, l0, p_scale, l_scale) = momenta(&e);
     let mut worst_l: f64 = 0.0;
-    for _ in 0..10_000 {
+    // Largest energy error in the first and in the second half of the run.
+    let mut halves = [0.0f64; 2];
+    for k in 0..10_000 {
         e.step();
         let (p, l, _, _) = momenta(&e);
         assert!(p.norm() < 1e-12 * p_scale, "linear momentum {p:?}");
         worst_l = worst_l.max((l - l0).norm() / l_scale);
+        let err = (e.kinetic_energy() + e.elastic_energy() - e0).abs() / e0;
+        halves[k / 5_000] = halves[k / 5_000].max(err);
     }
     let e1 = e.kinetic_energy() + e.elastic_energy();
     let drift = (e1 - e0).abs() / e0;
-    assert!(drift < 1e-5, "energy drift {drift:e} over 10⁴ steps");
-    assert!(worst_l < 1e-6, "angular momentum {worst_l:e} of its scale");
+    match integrator {
+        Integrator::Gear => assert!(drift < 1e-5, "Gear: energy drift {drift:e} over 10⁴ steps"),
+        // Verlet's energy oscillates about the true value by O((ω Δt)²) without drifting.
+        Integrator::Verlet => {
+            assert!(
+                halves[0].max(halves[1]) < 1e-3,
+                "Verlet: energy error {halves:?}"
+            );
+            assert!(
+                halves[1] < 1.5 * halves[0],
+                "Verlet: energy error grows {halves:?}"
+            );
+        }
+    }
+    assert!(
+        worst_l < 1e-6,
+        "{integrator:?}: angular momentum {worst_l:e} of its scale"
+    );
     // The cluster did vibrate: energy went back and forth between the beams and the grains.
     assert!(e.elastic_energy() > 1e-3 * e0);
 }
@@ -227,6 +255,12 @@ fn one_and_two_threads_give_identical_trajectories() {
 /// 20 grains lowers `f1` by ≈ (20/20.5)², i.e. 4.8 %; measured against that, within 3 %.
 #[test]
 fn cantilever_first_mode() {
+    for integrator in [Integrator::Gear, Integrator::Verlet] {
+        cantilever(integrator);
+    }
+}
+
+fn cantilever(integrator: Integrator) {
     use crackle::bonds::beam::BeamSection;
     let n = 20;
     let r = 1e-5;
@@ -240,6 +274,7 @@ fn cantilever_first_mode() {
     let section: BeamSection = net.section[0];
     let params = EngineParams {
         breaking: false,
+        integrator,
         ..EngineParams::default()
     };
     let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);

@@ -15,6 +15,8 @@
 //! 5. correct (Gear), fixed grains excepted; orientations turn by the mean of the forward
 //!    (from the old state) and backward (from the corrected state) integrals of `ω(t)`.
 //!
+//! [`Integrator::Verlet`] replaces 1 and 5 by the half kicks and the drift of velocity Verlet.
+//!
 //! Contacts between unbonded grains (see [`crate::contacts`]) join the gather; the loading of
 //! the compression test comes later.
 
@@ -124,6 +126,17 @@ impl Bodies {
     }
 }
 
+/// The time integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// Third-order Gear predictor–corrector (Allen & Tildesley), as in the paper. Default.
+    #[default]
+    Gear,
+    /// Velocity Verlet (kick–drift–kick; orientations turned by the half-step angular
+    /// velocity), for comparison: symplectic for the translations.
+    Verlet,
+}
+
 /// Parameters of the bonded dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineParams {
@@ -138,6 +151,8 @@ pub struct EngineParams {
     pub breaking: bool,
     /// Damped Hertz contacts between unbonded grains; `None` (the default) for none.
     pub contacts: Option<ContactParams>,
+    /// Time integrator. Default Gear.
+    pub integrator: Integrator,
 }
 
 impl Default for EngineParams {
@@ -148,6 +163,7 @@ impl Default for EngineParams {
             thresholds: BreakThresholds::default(),
             breaking: true,
             contacts: None,
+            integrator: Integrator::Gear,
         }
     }
 }
@@ -402,6 +418,9 @@ impl Engine {
             (a, alpha)
         };
         let (a0, al0) = accelerations(self, 0.0);
+        // The forces now, for the first kick of velocity Verlet.
+        self.force = (0..n).map(|i| a0[i] * self.bodies.mass[i]).collect();
+        self.moment = (0..n).map(|i| al0[i] * self.bodies.inertia[i]).collect();
         let (ap, alp) = accelerations(self, dt);
         let (am, alm) = accelerations(self, -dt);
         let b = &mut self.bodies;
@@ -538,10 +557,90 @@ impl Engine {
             .sum()
     }
 
+    /// One velocity-Verlet step: half kick, drift (orientations turned by the half-step
+    /// angular velocity), forces, half kick. Fixed grains keep their velocity.
+    fn step_verlet(&mut self) -> Vec<BeamBreak> {
+        let dt = self.dt;
+        let b = &mut self.bodies;
+        let n = b.len();
+        let mut v: Vec<Vector3<f64>> = (0..n).map(|i| b.x1[i] / dt).collect();
+        let mut w = b.w0.clone();
+        for i in 0..n {
+            if !b.fixed[i] {
+                v[i] += self.force[i] / b.mass[i] * (0.5 * dt);
+                w[i] += self.moment[i] / b.inertia[i] * (0.5 * dt);
+            }
+            b.pos[i] += v[i] * dt;
+            b.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.q[i];
+        }
+        let breaks = self.evaluate(&v, &w);
+        let b = &mut self.bodies;
+        for i in 0..n {
+            if !b.fixed[i] {
+                v[i] += self.force[i] / b.mass[i] * (0.5 * dt);
+                w[i] += self.moment[i] / b.inertia[i] * (0.5 * dt);
+            }
+            b.x1[i] = v[i] * dt;
+            b.w0[i] = w[i];
+        }
+        self.step += 1;
+        breaks
+    }
+
+    /// Steps 2–4 of a step at the current positions and orientations, with velocities
+    /// `velocity` and angular velocities `spin`: beam loads, breaking, contacts, and the
+    /// fixed-order gather into `force` and `moment`. Returns the beams that broke.
+    fn evaluate(&mut self, velocity: &[Vector3<f64>], spin: &[Vector3<f64>]) -> Vec<BeamBreak> {
+        // Beam loads, one entry per beam.
+        let b = &self.bodies;
+        let results = beam_loads(&self.net, &self.params, b, &b.pos, &b.q, velocity, spin);
+        let positions = b.pos.clone();
+        for (k, (load, crit)) in results.into_iter().enumerate() {
+            self.loads[k] = load;
+            self.criteria[k] = crit;
+        }
+
+        // Breaking: the beam is gone from this step on.
+        let mut breaks = Vec::new();
+        for k in 0..self.net.len() {
+            if let Some((value, dominant)) = self.criteria[k]
+                && value > 1.0
+            {
+                let b = &self.bodies;
+                let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
+                let s = &self.net.section[k];
+                let d = deformation(s, &self.net.frames[k], b.pos[i], &b.q[i], b.pos[j], &b.q[j]);
+                let mid = (b.pos[i] + b.pos[j]) * 0.5;
+                breaks.push(BeamBreak {
+                    step: self.step + 1,
+                    beam: k as u32,
+                    midpoint: [mid.x, mid.y, mid.z],
+                    dominant,
+                    energy_j: stored_energy(s, &d),
+                });
+                self.net.intact[k] = false;
+                self.loads[k] = None;
+                // The pair becomes a contact candidate at the next rebuild, forced now.
+                self.bonded.remove(&(self.net.a[k], self.net.b[k]));
+                self.contact_list = ContactList::default();
+            }
+        }
+        self.update_contacts(&positions, velocity, spin, true);
+
+        // Gather per grain in a fixed order.
+        let (force, moment) = self.gather();
+        self.force = force;
+        self.moment = moment;
+        breaks
+    }
+
     /// Advances one time step; returns the beams that broke in it, in beam order.
     pub fn step(&mut self) -> Vec<BeamBreak> {
         if !self.started {
             self.start();
+        }
+        if self.params.integrator == Integrator::Verlet {
+            return self.step_verlet();
         }
         let dt = self.dt;
         let b = &mut self.bodies;
@@ -563,47 +662,10 @@ impl Engine {
             b.q[i] = UnitQuaternion::from_scaled_axis(forward[i]) * old_q[i];
         }
 
-        // 2. Beam loads at the predicted state, one entry per beam.
-        let b = &self.bodies;
-        let velocity: Vec<Vector3<f64>> = b.x1.iter().map(|x| x / dt).collect();
-        let results = beam_loads(&self.net, &self.params, b, &b.pos, &b.q, &velocity, &b.w0);
-        let predicted = b.pos.clone();
-        for (k, (load, crit)) in results.into_iter().enumerate() {
-            self.loads[k] = load;
-            self.criteria[k] = crit;
-        }
-
-        // 3. Breaking: the beam is gone from this step on.
-        let mut breaks = Vec::new();
-        for k in 0..self.net.len() {
-            if let Some((value, dominant)) = self.criteria[k]
-                && value > 1.0
-            {
-                let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
-                let s = &self.net.section[k];
-                let d = deformation(s, &self.net.frames[k], b.pos[i], &b.q[i], b.pos[j], &b.q[j]);
-                let mid = (b.pos[i] + b.pos[j]) * 0.5;
-                breaks.push(BeamBreak {
-                    step: self.step + 1,
-                    beam: k as u32,
-                    midpoint: [mid.x, mid.y, mid.z],
-                    dominant,
-                    energy_j: stored_energy(s, &d),
-                });
-                self.net.intact[k] = false;
-                self.loads[k] = None;
-                // The pair becomes a contact candidate at the next rebuild, forced now.
-                self.bonded.remove(&(self.net.a[k], self.net.b[k]));
-                self.contact_list = ContactList::default();
-            }
-        }
+        // 2.–4. Loads, breaking and gather at the predicted state.
+        let velocity: Vec<Vector3<f64>> = self.bodies.x1.iter().map(|x| x / dt).collect();
         let spin = self.bodies.w0.clone();
-        self.update_contacts(&predicted, &velocity, &spin, true);
-
-        // 4. Gather per grain in a fixed order.
-        let (force, moment) = self.gather();
-        self.force = force;
-        self.moment = moment;
+        let breaks = self.evaluate(&velocity, &spin);
 
         // 5. Correct.
         let b = &mut self.bodies;
