@@ -30,12 +30,8 @@ use crate::bonds::beam::{
 };
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{ContactList, ContactParams, cundall_strack, hertz_normal, hertz_stiffness};
-use crate::integrate::gear::GEAR_C;
+use crate::integrate::gear::{GEAR_C, GEAR_C_FIRST_ORDER};
 use std::collections::HashSet;
-
-/// Corrector weights of the four-value Gear scheme for a first-order equation
-/// (`ω̇ = M/I`), applied to `Δt ω̇_new − y1`.
-pub const GEAR_C_FIRST_ORDER: [f64; 4] = [3.0 / 8.0, 1.0, 3.0 / 4.0, 1.0 / 6.0];
 
 /// A beam that broke, as handed out of the step that broke it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -594,7 +590,6 @@ impl Engine {
         // Beam loads, one entry per beam.
         let b = &self.bodies;
         let results = beam_loads(&self.net, &self.params, b, &b.pos, &b.q, velocity, spin);
-        let positions = b.pos.clone();
         for (k, (load, crit)) in results.into_iter().enumerate() {
             self.loads[k] = load;
             self.criteria[k] = crit;
@@ -625,7 +620,11 @@ impl Engine {
                 self.contact_list = ContactList::default();
             }
         }
-        self.update_contacts(&positions, velocity, spin, true);
+        if self.params.contacts.is_some() {
+            // Contacts see the same positions as the beams (breaking moves nothing).
+            let positions = self.bodies.pos.clone();
+            self.update_contacts(&positions, velocity, spin, true);
+        }
 
         // Gather per grain in a fixed order.
         let (force, moment) = self.gather();

@@ -5,6 +5,10 @@ use nalgebra::Vector3;
 /// Corrector weights of the four-value Gear scheme for second-order equations.
 pub const GEAR_C: [f64; 4] = [1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0];
 
+/// Corrector weights of the four-value Gear scheme for a first-order equation
+/// (`ω̇ = M/I`, values `y0 = ω, y1 = Δt ω̇, …`), applied to `Δt ω̇_new − y1`.
+pub const GEAR_C_FIRST_ORDER: [f64; 4] = [3.0 / 8.0, 1.0, 3.0 / 4.0, 1.0 / 6.0];
+
 /// Scaled derivatives of a position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct GearState {

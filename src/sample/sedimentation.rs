@@ -1,7 +1,7 @@
 //! Sequential sedimentation (paper §II.A, Eqs. 1, 2 and 4; model.md §1).
 //!
-//! Grains fall one at a time, with zero initial velocity, from a random lateral position
-//! above the current top of the packing. Only the falling grain moves (paper Eq. 4 solved
+//! Grains fall one at a time, with zero initial velocity, from a random lateral position,
+//! released `release_height_radii` radii above the top of the packing below them. Only the falling grain moves (paper Eq. 4 solved
 //! for one grain with all others frozen), so the cost is linear in the number of grains. It
 //! collides with the settled grains and the bottom plate by the damped Hertz law (Eq. 1,
 //! normal force only, as in the paper) and with the side wall by the linear wall force
@@ -18,8 +18,8 @@
 //! of forces on it is below `force_threshold · m g` (at the top of a bounce the kinetic energy
 //! vanishes too, but the force is the full weight). It is then moved along the sum of its
 //! contact forces until it overlaps nothing (radius unchanged), and frozen. Filling stops
-//! when every column of the packing has grown `2 R_max` above `H0`; the sample is cut there,
-//! keeping the grains that lie wholly below `H0`.
+//! when the packing's surface lies `R_max` above `H0` along every vertical line of a grid
+//! `R_max/2` apart; the sample is cut there, keeping the grains that lie wholly below `H0`.
 //!
 //! Grains are independent unless they meet, so they are followed in parallel batches with a
 //! deterministic commit (see [`sediment`]): the packing is the same for any thread count.
@@ -467,11 +467,12 @@ fn contact_force(
 }
 
 /// Moves the grain at `p` along the sum of its elastic contact forces until it overlaps no
-/// settled grain, the floor or the wall (paper §II.A). The move is an exact line search: the
-/// smallest distance along that direction at which the grain clears everything it overlaps
-/// and does not land inside another grain. Where the grain touches the side wall, the
-/// direction is kept from pointing out of the wall. Returns `true` when this failed and the
-/// grain had to be lifted straight up instead (counted in the report).
+/// settled grain, the floor or the wall (paper §II.A): it steps along that sum far enough to
+/// clear the contacts it leads away from, and the direction is re-evaluated after each step.
+/// A grain wedged between neighbours on opposite sides takes, after 8 steps, the least
+/// displacement that clears every nearby contact at once. Where the grain touches the side
+/// wall, the direction is kept from pointing out of the wall. Returns `true` when all this
+/// failed and the grain had to be lifted straight up instead (counted in the report).
 fn remove_overlaps(w: &World, g: &GrainParams, p: &mut Vector3<f64>) -> bool {
     let r = g.r;
     let lw = w.half_width - r;
