@@ -78,6 +78,10 @@ pub struct Config {
     pub sedimentation: SedimentationConfig,
     /// Material constants of grains and cement (used from the bonding stage on).
     pub material: MaterialConfig,
+    /// The strain-controlled compression experiment.
+    pub compression: CompressionConfig,
+    /// Grouping of beam breaks into bursts.
+    pub bursts: BurstConfig,
 }
 
 impl Default for Config {
@@ -89,6 +93,8 @@ impl Default for Config {
             sample: SampleConfig::default(),
             sedimentation: SedimentationConfig::default(),
             material: MaterialConfig::default(),
+            compression: CompressionConfig::default(),
+            bursts: BurstConfig::default(),
         }
     }
 }
@@ -216,6 +222,93 @@ impl Default for MaterialConfig {
             particle_poisson: 0.2,
             density_kg_m3: 3000.0,
             friction: 1.0,
+        }
+    }
+}
+
+/// Strain-controlled uniaxial compression between clamped layers (paper §III, model.md §6).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CompressionConfig {
+    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `1.8e-7` (the paper's).
+    pub strain_per_step: f64,
+    /// Thickness of each clamped layer in units of `R_max`: grains whose centre lies within
+    /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.
+    pub layer_thickness_rmax: f64,
+    /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
+    /// channel over its lightest grain. Dimensionless, default 0.1.
+    pub dt_fraction: f64,
+    /// The top layer speeds up linearly from rest to `v0` over this many times the time an
+    /// elastic wave of speed `√(E_b/ρ)` needs to cross the sample's height, instead of
+    /// starting at `v0` with a shock. Dimensionless, default 1; 0 for a sudden start.
+    pub ramp_transits: f64,
+    /// Damping ratio `ζ` of the beam dashpots on the elongation rate and the relative angular
+    /// velocity of the two ends, dimensionless. Default 0.1.
+    pub beam_damping_ratio: f64,
+    /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
+    /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
+    pub contact_damping_dt: f64,
+    /// Tangential (Cundall–Strack) stiffness as a fraction of the Hertz tangent stiffness
+    /// `1.5 k_p √ξ`, dimensionless. Default 2/7.
+    pub tangential_ratio: f64,
+    /// Verlet skin of the contact candidates in units of `R_min`. Default 0.5.
+    pub skin_rmin: f64,
+    /// Stop rule: once the stress has peaked, the run ends when `σ` falls to this fraction of
+    /// the peak stress `σ_c` ("the force on the top layer drops to zero"). Default 0.02.
+    pub stop_stress_fraction: f64,
+    /// ... or when the strain reaches this value, whichever comes first. Default 0.02.
+    pub max_strain: f64,
+    /// A row of stress_strain.csv every this many steps. Default 20.
+    pub record_every: u64,
+    /// Young's modulus is the least-squares slope of `σ(ε)` on the rising branch between these
+    /// fractions of the peak stress. Defaults 0.1 and 0.5.
+    pub modulus_fit_low: f64,
+    /// See `modulus_fit_low`.
+    pub modulus_fit_high: f64,
+    /// The yield point is where `σ(ε)` leaves the elastic line for good (up to the peak) by
+    /// more than this fraction of the line. Dimensionless, default 0.02.
+    pub yield_deviation: f64,
+}
+
+impl Default for CompressionConfig {
+    fn default() -> Self {
+        CompressionConfig {
+            strain_per_step: 1.8e-7,
+            layer_thickness_rmax: 2.0,
+            dt_fraction: 0.1,
+            ramp_transits: 1.0,
+            beam_damping_ratio: 0.1,
+            contact_damping_dt: 2.0,
+            tangential_ratio: 2.0 / 7.0,
+            skin_rmin: 0.5,
+            stop_stress_fraction: 0.02,
+            max_strain: 0.02,
+            record_every: 20,
+            modulus_fit_low: 0.1,
+            modulus_fit_high: 0.5,
+            yield_deviation: 0.02,
+        }
+    }
+}
+
+/// Bursts: consecutive beam breaks closer in time than `t_c` form one burst (paper §V,
+/// model.md §7).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BurstConfig {
+    /// `t_c` in time steps. Default 25 (the paper's).
+    pub tc_steps: f64,
+    /// When > 0, `t_c` is instead this multiple of the time an elastic wave needs to cross
+    /// `D0/2` (speed `√(E/ρ_bulk)` with the measured modulus), and `tc_steps` is ignored.
+    /// Dimensionless, default 0 (off).
+    pub tc_crossing_fraction: f64,
+}
+
+impl Default for BurstConfig {
+    fn default() -> Self {
+        BurstConfig {
+            tc_steps: 25.0,
+            tc_crossing_fraction: 0.0,
         }
     }
 }
@@ -452,6 +545,150 @@ impl Config {
             100.0,
             true,
             "[0, 100]",
+        )?;
+        let c = &self.compression;
+        range(
+            "compression.strain_per_step",
+            c.strain_per_step,
+            0.0,
+            false,
+            1e-3,
+            true,
+            "(0, 1e-3]",
+        )?;
+        range(
+            "compression.layer_thickness_rmax",
+            c.layer_thickness_rmax,
+            0.0,
+            false,
+            0.25 * s.height_rmin / s.radius_ratio,
+            true,
+            "(0, H0/(4 R_max)]",
+        )?;
+        range(
+            "compression.dt_fraction",
+            c.dt_fraction,
+            0.0,
+            false,
+            0.5,
+            true,
+            "(0, 0.5]",
+        )?;
+        range(
+            "compression.ramp_transits",
+            c.ramp_transits,
+            0.0,
+            true,
+            100.0,
+            true,
+            "[0, 100]",
+        )?;
+        range(
+            "compression.beam_damping_ratio",
+            c.beam_damping_ratio,
+            0.0,
+            true,
+            2.0,
+            true,
+            "[0, 2]",
+        )?;
+        range(
+            "compression.contact_damping_dt",
+            c.contact_damping_dt,
+            0.0,
+            true,
+            100.0,
+            true,
+            "[0, 100]",
+        )?;
+        range(
+            "compression.tangential_ratio",
+            c.tangential_ratio,
+            0.0,
+            false,
+            10.0,
+            true,
+            "(0, 10]",
+        )?;
+        range(
+            "compression.skin_rmin",
+            c.skin_rmin,
+            0.0,
+            false,
+            10.0,
+            true,
+            "(0, 10]",
+        )?;
+        range(
+            "compression.stop_stress_fraction",
+            c.stop_stress_fraction,
+            0.0,
+            true,
+            1.0,
+            false,
+            "[0, 1)",
+        )?;
+        range(
+            "compression.max_strain",
+            c.max_strain,
+            0.0,
+            false,
+            0.5,
+            true,
+            "(0, 0.5]",
+        )?;
+        if c.record_every == 0 {
+            return Err(ConfigError::Invalid {
+                param: "compression.record_every".into(),
+                value: "0".into(),
+                allowed: "≥ 1".into(),
+            });
+        }
+        range(
+            "compression.modulus_fit_low",
+            c.modulus_fit_low,
+            0.0,
+            true,
+            1.0,
+            false,
+            "[0, 1)",
+        )?;
+        range(
+            "compression.modulus_fit_high",
+            c.modulus_fit_high,
+            c.modulus_fit_low,
+            false,
+            1.0,
+            true,
+            "(compression.modulus_fit_low, 1]",
+        )?;
+        range(
+            "compression.yield_deviation",
+            c.yield_deviation,
+            0.0,
+            false,
+            1.0,
+            false,
+            "(0, 1)",
+        )?;
+        let b = &self.bursts;
+        range(
+            "bursts.tc_steps",
+            b.tc_steps,
+            0.0,
+            false,
+            1e9,
+            true,
+            "(0, 1e9]",
+        )?;
+        range(
+            "bursts.tc_crossing_fraction",
+            b.tc_crossing_fraction,
+            0.0,
+            true,
+            1e3,
+            true,
+            "[0, 1000] (0 = use tc_steps)",
         )?;
         if self.threads > 1024 {
             return Err(ConfigError::Invalid {

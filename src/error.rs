@@ -70,6 +70,12 @@ pub enum Error {
         /// Where and what, e.g. `line 12: column radius_m: expected a number`.
         message: String,
     },
+    /// A packing that cannot be bonded (too few grains, duplicate centres).
+    #[error("cannot bond the packing: {0}")]
+    Bonds(#[from] crate::bonds::delaunay::DelaunayError),
+    /// A sample that cannot be compressed as asked (e.g. no grain in a clamped layer).
+    #[error("{0}")]
+    Setup(String),
 }
 
 impl Error {
@@ -77,7 +83,11 @@ impl Error {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            Error::Config(_) | Error::Io { .. } | Error::Format { .. }
+            Error::Config(_)
+                | Error::Io { .. }
+                | Error::Format { .. }
+                | Error::Bonds(_)
+                | Error::Setup(_)
         )
     }
 }

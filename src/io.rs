@@ -250,3 +250,154 @@ pub fn vtk_polydata(packing: &Packing, net: &crate::bonds::network::BeamNetwork)
     }
     s
 }
+
+/// Header of `stress_strain.csv` (units in docs/outputs.md).
+pub const STRESS_STRAIN_HEADER: &str =
+    "step,time_s,strain,stress_pa,damage,broken_beams,kinetic_energy_j,contact_pairs";
+/// Header of `breaks.csv`.
+pub const BREAKS_HEADER: &str =
+    "step,time_s,strain,beam,grain_a,grain_b,x,y,z,dominant,energy_j,burst";
+/// Header of `bursts.csv`.
+pub const BURSTS_HEADER: &str =
+    "id,size,first_step,last_step,time_s,duration_s,energy_j,waiting_time_s,x,y,z,strain";
+/// Header of `fragments.csv`.
+pub const FRAGMENTS_HEADER: &str = "id,particles,mass_kg,mass_fraction,x,y,z";
+
+/// A float as the shortest decimal that reads back to the same bits; empty for NaN.
+fn num(x: f64) -> String {
+    if x.is_nan() {
+        String::new()
+    } else {
+        format!("{x}")
+    }
+}
+
+/// `stress_strain.csv`.
+pub fn stress_strain_csv(curve: &[crate::compression::StressPoint]) -> String {
+    let mut s = String::with_capacity(curve.len() * 120);
+    s.push_str(STRESS_STRAIN_HEADER);
+    s.push('\n');
+    for p in curve {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{}\n",
+            p.step,
+            num(p.time_s),
+            num(p.strain),
+            num(p.stress_pa),
+            num(p.damage),
+            p.broken_beams,
+            num(p.kinetic_energy_j),
+            p.contact_pairs
+        ));
+    }
+    s
+}
+
+/// `breaks.csv`: one row per broken beam, in time order, with the burst it belongs to.
+pub fn breaks_csv(
+    run: &crate::experiment::RunResult,
+    compression: &crate::compression::Compression,
+) -> String {
+    let net = &compression.engine.net;
+    let dt = compression.engine.dt;
+    let breaks = &run.record.breaks;
+    let mut burst_of = vec![0usize; breaks.len()];
+    for b in &run.bursts {
+        for slot in &mut burst_of[b.first_break..b.first_break + b.size] {
+            *slot = b.id;
+        }
+    }
+    let mut s = String::with_capacity(breaks.len() * 160);
+    s.push_str(BREAKS_HEADER);
+    s.push('\n');
+    for (b, burst) in breaks.iter().zip(burst_of) {
+        let k = b.beam as usize;
+        let dominant = match b.dominant {
+            crate::bonds::beam::Dominant::Stretching => "stretching",
+            crate::bonds::beam::Dominant::Bending => "bending",
+        };
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{dominant},{},{burst}\n",
+            b.step,
+            num(b.step as f64 * dt),
+            num(compression.strain_at(b.step as f64)),
+            b.beam,
+            net.a[k],
+            net.b[k],
+            num(b.midpoint[0]),
+            num(b.midpoint[1]),
+            num(b.midpoint[2]),
+            num(b.energy_j),
+        ));
+    }
+    s
+}
+
+/// `bursts.csv`.
+pub fn bursts_csv(bursts: &[crate::analysis::bursts::Burst]) -> String {
+    let mut s = String::with_capacity(bursts.len() * 160);
+    s.push_str(BURSTS_HEADER);
+    s.push('\n');
+    for b in bursts {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            b.id,
+            b.size,
+            b.first_step,
+            b.last_step,
+            num(b.time_s),
+            num(b.duration_s),
+            num(b.energy_j),
+            num(b.waiting_time_s),
+            num(b.position[0]),
+            num(b.position[1]),
+            num(b.position[2]),
+            num(b.strain)
+        ));
+    }
+    s
+}
+
+/// `fragments.csv`, by decreasing mass.
+pub fn fragments_csv(fragments: &crate::analysis::fragments::Fragments) -> String {
+    let mut s = String::with_capacity(fragments.list.len() * 100);
+    s.push_str(FRAGMENTS_HEADER);
+    s.push('\n');
+    for f in &fragments.list {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{}\n",
+            f.id,
+            f.particles,
+            num(f.mass_kg),
+            num(f.mass_fraction),
+            num(f.centre[0]),
+            num(f.centre[1]),
+            num(f.centre[2])
+        ));
+    }
+    s
+}
+
+/// Writes the run's tables and `summary.json` into `dir`.
+pub fn write_run(
+    dir: &Path,
+    run: &crate::experiment::RunResult,
+    compression: &crate::compression::Compression,
+) -> Result<()> {
+    prepare_out_dir(dir)?;
+    write_atomic(
+        &dir.join("stress_strain.csv"),
+        stress_strain_csv(&run.record.curve).as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("breaks.csv"),
+        breaks_csv(run, compression).as_bytes(),
+    )?;
+    write_atomic(&dir.join("bursts.csv"), bursts_csv(&run.bursts).as_bytes())?;
+    write_atomic(
+        &dir.join("fragments.csv"),
+        fragments_csv(&run.fragments).as_bytes(),
+    )?;
+    let json = serde_json::to_string_pretty(&run.summary).expect("summary serialises");
+    write_atomic(&dir.join("summary.json"), format!("{json}\n").as_bytes())
+}

@@ -12,14 +12,17 @@
 
 pub mod analysis;
 pub mod bonds;
+pub mod compression;
 pub mod config;
 pub mod contacts;
 pub mod engine;
 pub mod error;
+pub mod experiment;
 pub mod integrate;
 pub mod io;
 pub mod progress;
 pub mod sample;
+pub mod telemetry;
 
 pub use config::{Config, Overrides, Preset};
 pub use error::{ConfigError, Error, Result};

@@ -1,4 +1,8 @@
-//! Analysis of what the simulation produced (paper §IV–§VI). For now: least-squares line
-//! fits (faer), used by the packing statistics; the burst and fragment statistics build on it.
+//! Analysis of what the simulation produced (paper §IV–§VI): least-squares line fits (faer),
+//! the reading of the stress–strain curve, bursts of beam breaks, fragments and the damage
+//! band.
 
+pub mod bursts;
+pub mod curve;
+pub mod fragments;
 pub mod lsq;

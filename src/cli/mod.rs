@@ -4,6 +4,7 @@
 mod bench;
 mod export;
 mod progress;
+mod run;
 mod sample;
 
 use std::path::{Path, PathBuf};
@@ -24,6 +25,9 @@ struct Cli {
 enum Command {
     /// Build a sample by sequential sedimentation; writes DIR/packing.csv and DIR/packing.json.
     Sample(sample::SampleArgs),
+    /// Compress a sample between clamped layers until it fails; writes the tables,
+    /// summary.json and the recording into DIR.
+    Run(run::RunArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
@@ -119,6 +123,7 @@ pub fn main() -> Result<()> {
     };
     match cli.command {
         Command::Sample(args) => sample::run(args),
+        Command::Run(args) => run::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {

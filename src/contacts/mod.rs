@@ -98,6 +98,68 @@ impl ContactList {
                 .any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin)
     }
 
+    /// Whether the list has been built at all.
+    pub fn is_built(&self) -> bool {
+        !self.built_at.is_empty()
+    }
+
+    /// Adds pairs `(i, j)`, `i < j`, that have just become unbonded (their beam broke), with
+    /// no tangential history, keeping the list sorted; cheaper than a rebuild when only a few
+    /// beams break. Pairs already listed are skipped. Does nothing before the first build
+    /// (which will find them).
+    pub fn insert_pairs(&mut self, new: &[(u32, u32)]) {
+        if !self.is_built() || new.is_empty() {
+            return;
+        }
+        let n = self.built_at.len();
+        let mut add: Vec<(u32, u32)> = new.to_vec();
+        add.sort_unstable();
+        add.dedup();
+        let mut pairs = Vec::with_capacity(self.pairs.len() + add.len());
+        let mut history = Vec::with_capacity(self.pairs.len() + add.len());
+        let mut o = 0;
+        for p in add {
+            while o < self.pairs.len() && self.pairs[o] < p {
+                pairs.push(self.pairs[o]);
+                history.push(self.history[o]);
+                o += 1;
+            }
+            if o < self.pairs.len() && self.pairs[o] == p {
+                continue;
+            }
+            pairs.push(p);
+            history.push(Vector3::zeros());
+        }
+        pairs.extend_from_slice(&self.pairs[o..]);
+        history.extend_from_slice(&self.history[o..]);
+        self.pairs = pairs;
+        self.history = history;
+        self.index(n);
+    }
+
+    /// Rebuilds `offsets` and `incidence` from `pairs` for `n` grains.
+    fn index(&mut self, n: usize) {
+        let pairs = &self.pairs;
+        let mut count = vec![0usize; n + 1];
+        for &(a, b) in pairs {
+            count[a as usize + 1] += 1;
+            count[b as usize + 1] += 1;
+        }
+        for i in 0..n {
+            count[i + 1] += count[i];
+        }
+        let mut fill = count.clone();
+        let mut incidence = vec![(0u32, false); 2 * pairs.len()];
+        for (k, &(a, b)) in pairs.iter().enumerate() {
+            incidence[fill[a as usize]] = (k as u32, true);
+            fill[a as usize] += 1;
+            incidence[fill[b as usize]] = (k as u32, false);
+            fill[b as usize] += 1;
+        }
+        self.offsets = count;
+        self.incidence = incidence;
+    }
+
     /// Rebuilds the list: unbonded pairs (as told by `bonded`) closer than `R_i + R_j + skin`.
     pub fn rebuild(
         &mut self,
@@ -142,22 +204,6 @@ impl ContactList {
             })
             .collect();
         pairs.sort_unstable();
-        let mut count = vec![0usize; n + 1];
-        for &(a, b) in &pairs {
-            count[a as usize + 1] += 1;
-            count[b as usize + 1] += 1;
-        }
-        for i in 0..n {
-            count[i + 1] += count[i];
-        }
-        let mut fill = count.clone();
-        let mut incidence = vec![(0u32, false); 2 * pairs.len()];
-        for (k, &(a, b)) in pairs.iter().enumerate() {
-            incidence[fill[a as usize]] = (k as u32, true);
-            fill[a as usize] += 1;
-            incidence[fill[b as usize]] = (k as u32, false);
-            fill[b as usize] += 1;
-        }
         // Carry the tangential history of the pairs that stay (both lists are sorted).
         let mut history = vec![Vector3::zeros(); pairs.len()];
         let mut o = 0;
@@ -171,8 +217,7 @@ impl ContactList {
         }
         self.history = history;
         self.pairs = pairs;
-        self.offsets = count;
-        self.incidence = incidence;
+        self.index(n);
         self.built_at = pos.to_vec();
     }
 }

@@ -185,6 +185,11 @@ pub struct Engine {
     pub moment: Vec<Vector3<f64>>,
     loads: Vec<Option<BeamLoad>>,
     criteria: Vec<Option<(f64, Dominant)>>,
+    /// Dashpot coefficients of each beam (see [`dashpots`]), for `dashpot_ratio`.
+    dashpot: Vec<[f64; 2]>,
+    dashpot_ratio: f64,
+    /// Scratch: each grain's rotation matrix.
+    rot: Vec<Matrix3<f64>>,
     /// For grain i, `incidence[offsets[i]..offsets[i+1]]` lists its beams with the end it
     /// holds (`true` for end a), in beam order.
     offsets: Vec<usize>,
@@ -223,58 +228,80 @@ fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
 /// tangential history.
 type ContactResult = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
 
-/// One beam's load this step (`None` once broken) and its breaking criterion (`None` when
-/// not elongated).
-type BeamResult = (Option<BeamLoad>, Option<(f64, Dominant)>);
+/// Dashpot coefficients of each beam for the damping ratio `zeta`: on the elongation rate
+/// (`2ζ√(k m_red)`, N·s/m) and on the relative angular velocity (`2ζ√((EI/l0) I_red)`,
+/// N·m·s), with the reduced mass and moment of inertia of the two grains.
+fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64) -> Vec<[f64; 2]> {
+    (0..net.len())
+        .map(|k| {
+            let (i, j) = (net.a[k] as usize, net.b[k] as usize);
+            let s = &net.section[k];
+            let m_red = b.mass[i] * b.mass[j] / (b.mass[i] + b.mass[j]);
+            let i_red = b.inertia[i] * b.inertia[j] / (b.inertia[i] + b.inertia[j]);
+            [
+                2.0 * zeta * (s.axial_stiffness() * m_red).sqrt(),
+                2.0 * zeta * (s.bending_stiffness() * i_red).sqrt(),
+            ]
+        })
+        .collect()
+}
 
 /// Loads (and breaking criteria) of every beam for grains at `pos` with orientations `q`,
-/// velocities `vel` and angular velocities `w`, computed in parallel, one entry per beam.
+/// velocities `vel` and angular velocities `w`, computed in parallel into `loads` and
+/// `criteria` (one entry per beam: `None` for a broken beam, and for the criterion of a beam
+/// that is not elongated). `rot` is scratch space for the grains' rotation matrices.
 #[allow(clippy::too_many_arguments)]
 fn beam_loads(
     net: &BeamNetwork,
     params: &EngineParams,
-    b: &Bodies,
+    dashpot: &[[f64; 2]],
     pos: &[Vector3<f64>],
     q: &[UnitQuaternion<f64>],
     vel: &[Vector3<f64>],
     w: &[Vector3<f64>],
-) -> Vec<BeamResult> {
+    rot: &mut Vec<Matrix3<f64>>,
+    loads: &mut [Option<BeamLoad>],
+    criteria: &mut [Option<(f64, Dominant)>],
+) {
     // Each grain's orientation as a matrix once, not once per beam end.
-    let rot: Vec<Matrix3<f64>> = q
-        .par_iter()
-        .map(|q| q.to_rotation_matrix().into_inner())
-        .collect();
-    (0..net.len())
-        .into_par_iter()
-        .map(|k| {
+    rot.resize(q.len(), Matrix3::identity());
+    rot.par_iter_mut()
+        .zip(q.par_iter())
+        .for_each(|(r, q)| *r = q.to_rotation_matrix().into_inner());
+    let rot = &*rot;
+    let damped = params.beam_damping_ratio > 0.0 && dashpot.len() == net.len();
+    loads
+        .par_iter_mut()
+        .zip(criteria.par_iter_mut())
+        .enumerate()
+        .with_min_len(256)
+        .for_each(|(k, (load_out, crit_out))| {
             if !net.intact[k] {
-                return (None, None);
+                *load_out = None;
+                *crit_out = None;
+                return;
             }
             let (i, j) = (net.a[k] as usize, net.b[k] as usize);
             let s = &net.section[k];
             let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
             let mut load = elastic_load(s, &d);
-            if params.beam_damping_ratio > 0.0 {
+            if damped {
                 // Dashpots on the elongation rate and on the relative angular velocity.
-                let zeta = params.beam_damping_ratio;
-                let m_red = b.mass[i] * b.mass[j] / (b.mass[i] + b.mass[j]);
-                let i_red = b.inertia[i] * b.inertia[j] / (b.inertia[i] + b.inertia[j]);
-                let rate = (vel[j] - vel[i]).dot(&d.axis);
-                let axial = d.axis * (2.0 * zeta * (s.axial_stiffness() * m_red).sqrt() * rate);
-                let spin = (w[j] - w[i]) * (2.0 * zeta * (s.bending_stiffness() * i_red).sqrt());
+                let [c_axial, c_spin] = dashpot[k];
+                let axial = d.axis * (c_axial * (vel[j] - vel[i]).dot(&d.axis));
+                let spin = (w[j] - w[i]) * c_spin;
                 load.force_a += axial;
                 load.force_b -= axial;
                 load.moment_a += spin;
                 load.moment_b -= spin;
             }
-            let criterion = if params.breaking {
+            *crit_out = if params.breaking {
                 break_criterion(s, &d, &params.thresholds)
             } else {
                 None
             };
-            (Some(load), criterion)
-        })
-        .collect()
+            *load_out = Some(load);
+        });
 }
 
 impl Engine {
@@ -386,11 +413,22 @@ impl Engine {
             .unzip()
     }
 
+    /// Recomputes the beams' dashpot coefficients if the damping ratio changed.
+    fn refresh_dashpots(&mut self) {
+        if self.dashpot_ratio != self.params.beam_damping_ratio
+            || self.dashpot.len() != self.net.len()
+        {
+            self.dashpot = dashpots(&self.net, &self.bodies, self.params.beam_damping_ratio);
+            self.dashpot_ratio = self.params.beam_damping_ratio;
+        }
+    }
+
     /// Starts the Gear scheme from the current positions and velocities: the higher scaled
     /// derivatives are set from the forces (acceleration) and their central difference along
     /// the motion (jerk), instead of zero. Starting with a zero jerk leaves an energy error of
     /// order `Δt²` that never goes away.
     fn start(&mut self) {
+        self.refresh_dashpots();
         let dt = self.dt;
         let b = &self.bodies;
         let n = b.len();
@@ -402,10 +440,19 @@ impl Engine {
             let q: Vec<UnitQuaternion<f64>> = (0..n)
                 .map(|i| UnitQuaternion::from_scaled_axis(w[i] * shift) * b.q[i])
                 .collect();
-            let results = beam_loads(&engine.net, &engine.params, b, &pos, &q, &vel, &w);
-            for (k, (load, _)) in results.into_iter().enumerate() {
-                engine.loads[k] = load;
-            }
+            let mut criteria = vec![None; engine.net.len()];
+            beam_loads(
+                &engine.net,
+                &engine.params,
+                &engine.dashpot,
+                &pos,
+                &q,
+                &vel,
+                &w,
+                &mut engine.rot,
+                &mut engine.loads,
+                &mut criteria,
+            );
             engine.update_contacts(&pos, &vel, &w, false);
             let (f, m) = engine.gather();
             let b = &engine.bodies;
@@ -473,6 +520,9 @@ impl Engine {
             moment: vec![Vector3::zeros(); n],
             loads: vec![None; beams],
             criteria: vec![None; beams],
+            dashpot: Vec::new(),
+            dashpot_ratio: 0.0,
+            rot: Vec::new(),
             offsets,
             incidence,
             started: false,
@@ -510,6 +560,14 @@ impl Engine {
         self.started = false;
     }
 
+    /// Changes the prescribed velocity of a fixed grain `i` (m/s) without restarting the
+    /// integrator (its motion does not come from forces). For a free grain use
+    /// [`Engine::set_velocity`].
+    pub fn set_prescribed_velocity(&mut self, i: usize, v: Vector3<f64>) {
+        debug_assert!(self.bodies.fixed[i], "grain {i} is not fixed");
+        self.bodies.x1[i] = v * self.dt;
+    }
+
     /// Sets the angular velocity of grain `i` (rad/s).
     pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
         self.bodies.w0[i] = w;
@@ -519,6 +577,11 @@ impl Engine {
     /// Velocity of grain `i`, m/s.
     pub fn velocity(&self, i: usize) -> Vector3<f64> {
         self.bodies.x1[i] / self.dt
+    }
+
+    /// Number of contact candidate pairs (unbonded pairs within reach at the last build).
+    pub fn contact_pairs(&self) -> usize {
+        self.contact_list.pairs.len()
     }
 
     /// Kinetic energy, translational and rotational, J.
@@ -589,14 +652,22 @@ impl Engine {
     fn evaluate(&mut self, velocity: &[Vector3<f64>], spin: &[Vector3<f64>]) -> Vec<BeamBreak> {
         // Beam loads, one entry per beam.
         let b = &self.bodies;
-        let results = beam_loads(&self.net, &self.params, b, &b.pos, &b.q, velocity, spin);
-        for (k, (load, crit)) in results.into_iter().enumerate() {
-            self.loads[k] = load;
-            self.criteria[k] = crit;
-        }
+        beam_loads(
+            &self.net,
+            &self.params,
+            &self.dashpot,
+            &b.pos,
+            &b.q,
+            velocity,
+            spin,
+            &mut self.rot,
+            &mut self.loads,
+            &mut self.criteria,
+        );
 
         // Breaking: the beam is gone from this step on.
         let mut breaks = Vec::new();
+        let mut unbonded = Vec::new();
         for k in 0..self.net.len() {
             if let Some((value, dominant)) = self.criteria[k]
                 && value > 1.0
@@ -615,11 +686,13 @@ impl Engine {
                 });
                 self.net.intact[k] = false;
                 self.loads[k] = None;
-                // The pair becomes a contact candidate at the next rebuild, forced now.
-                self.bonded.remove(&(self.net.a[k], self.net.b[k]));
-                self.contact_list = ContactList::default();
+                // The pair becomes a contact candidate from this step on.
+                let pair = (self.net.a[k], self.net.b[k]);
+                self.bonded.remove(&pair);
+                unbonded.push(pair);
             }
         }
+        self.contact_list.insert_pairs(&unbonded);
         if self.params.contacts.is_some() {
             // Contacts see the same positions as the beams (breaking moves nothing).
             let positions = self.bodies.pos.clone();
@@ -638,6 +711,7 @@ impl Engine {
         if !self.started {
             self.start();
         }
+        self.refresh_dashpots();
         if self.params.integrator == Integrator::Verlet {
             return self.step_verlet();
         }

@@ -1,0 +1,104 @@
+//! `crackle run`: sample → bonds → compression → analysis in one go (or from a saved sample),
+//! writing the tables, `summary.json` and the recording into one directory.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use crackle::compression::NoObserver;
+use crackle::io::{prepare_out_dir, read_packing, write_run};
+use crackle::sample::sediment;
+use crackle::telemetry::Telemetry;
+
+use super::Common;
+use super::progress::Reporter;
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Compress the sample saved in DIR (by `crackle sample`) instead of making one.
+    #[arg(long, value_name = "DIR")]
+    sample: Option<PathBuf>,
+    /// Output directory (created if missing).
+    #[arg(long, value_name = "DIR", default_value = "out/run")]
+    out: PathBuf,
+    /// Do not write the recording DIR/run.rrd.
+    #[arg(long)]
+    no_recording: bool,
+    /// Particle frames in the recording over a run to `compression.max_strain`.
+    #[arg(long, default_value_t = 300)]
+    frames: u64,
+    /// No progress output.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(args: RunArgs) -> Result<()> {
+    let config = args.common.resolve()?;
+    prepare_out_dir(&args.out)?;
+    let started = Instant::now();
+    let mut reporter = Reporter::new(args.quiet);
+    let packing = match &args.sample {
+        Some(dir) => read_packing(dir)?,
+        None => sediment(&config, &mut reporter).0,
+    };
+    let compression = crackle::experiment::prepare(&packing, &config)?;
+    if !args.quiet {
+        eprintln!(
+            "run: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
+            packing.len(),
+            compression.engine.net.len(),
+            compression.engine.dt,
+            compression.v0
+        );
+    }
+    let mut c = compression;
+    let t = Instant::now();
+    let mut telemetry = if args.no_recording {
+        None
+    } else {
+        let path = args.out.join("run.rrd");
+        let rec = rerun::RecordingStreamBuilder::new("crackle")
+            .save(&path)
+            .map_err(|e| crackle::Error::Io {
+                path: path.clone(),
+                message: format!("cannot start the recording: {e}"),
+            })?;
+        Some(Telemetry::new(
+            rec,
+            &c,
+            args.frames,
+            config.bursts.tc_steps,
+            config.compression.max_strain,
+        )?)
+    };
+    let record = match telemetry.as_mut() {
+        Some(t) => c.run(&mut reporter, t),
+        None => c.run(&mut reporter, &mut NoObserver),
+    };
+    let result =
+        crackle::experiment::analyze(&c, record, &packing, &config, t.elapsed().as_secs_f64());
+    write_run(&args.out, &result, &c)?;
+    if let Some(t) = &telemetry {
+        t.finish(&c, &result)?;
+    }
+    if !args.quiet {
+        let s = &result.summary;
+        eprintln!(
+            "run: {} steps, peak {:.2} MPa at ε = {:.5}, E = {:.2} GPa, {} beams broken in {} bursts (largest {}), {} fragments; {:.1} s -> {}",
+            s.steps,
+            s.peak_stress_pa * 1e-6,
+            s.peak_strain,
+            s.youngs_modulus_pa * 1e-9,
+            s.broken_beams,
+            s.bursts,
+            s.largest_burst,
+            s.fragments,
+            started.elapsed().as_secs_f64(),
+            args.out.display()
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,426 @@
+//! Strain-controlled uniaxial compression between clamped layers (paper §III, model.md §6).
+//!
+//! The grains whose centres lie within `layer_thickness_rmax · R_max` of the bottom and of the
+//! top of the sample form two rigid layers: the bottom one is held fixed, the top one moves
+//! down at the constant speed `v0 = ε̇Δt · H0 / Δt`, so that each time step adds `ε̇Δt` to the
+//! strain `ε = ΔH/H0` (paper Eq. 9), after a linear ramp from rest over about one elastic
+//! wave transit of the sample (so that the start sends no shock through it); neither layer
+//! rotates, the side surface is free and
+//! there is no gravity. The axial stress is `σ = F_z / (π D0²/4)` (paper Eq. 10), `F_z` the
+//! vertical force the sample exerts on the top layer (positive in compression); the damage
+//! `d(ε)` is the fraction of broken beams.
+//!
+//! Stop rule: once the stress has been positive and at least one beam has broken, the run
+//! ends at the first step where `σ ≤ stop_stress_fraction · σ_c` with `σ_c` the largest
+//! stress so far ("the force on the top layer drops to zero"), or when `ε` reaches
+//! `max_strain`, whichever comes first.
+//!
+//! Grains interact through their beams and, once unbonded, through damped Hertz contacts
+//! with Cundall–Strack friction (model.md §4).
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use crate::Config;
+use crate::bonds::network::BeamNetwork;
+use crate::contacts::ContactParams;
+use crate::engine::{BeamBreak, Bodies, Engine, EngineParams};
+use crate::error::Error;
+use crate::progress::Progress;
+use crate::sample::Packing;
+
+/// Which part of the loading a grain belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    /// Free to move.
+    Free,
+    /// In the fixed bottom layer.
+    Bottom,
+    /// In the moving top layer.
+    Top,
+}
+
+/// One row of the stress–strain curve.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StressPoint {
+    /// Steps taken.
+    pub step: u64,
+    /// Simulated time, s.
+    pub time_s: f64,
+    /// Axial strain `ε = ΔH/H0`, dimensionless.
+    pub strain: f64,
+    /// Axial stress `σ = F_z/(π D0²/4)`, Pa, positive in compression.
+    pub stress_pa: f64,
+    /// Damage: fraction of the beams broken, dimensionless.
+    pub damage: f64,
+    /// Beams broken so far.
+    pub broken_beams: usize,
+    /// Kinetic energy of the free grains, J.
+    pub kinetic_energy_j: f64,
+    /// Contact candidate pairs (unbonded pairs within reach).
+    pub contact_pairs: usize,
+}
+
+/// Why a compression run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// The stress fell to `stop_stress_fraction · σ_c` after the peak.
+    StressDropped,
+    /// The strain reached `max_strain`.
+    MaxStrain,
+    /// The observer asked to stop.
+    Interrupted,
+}
+
+/// Sees the run as it goes (the telemetry's entry point). Every method has an empty default.
+pub trait Observer {
+    /// After every step, with the beams that broke in it.
+    fn step(&mut self, _run: &Compression, _breaks: &[BeamBreak]) {}
+    /// After every recorded row of the stress–strain curve.
+    fn record(&mut self, _run: &Compression, _point: &StressPoint) {}
+    /// Whether the run should stop now (e.g. on a signal). Default: never.
+    fn stop_requested(&mut self) -> bool {
+        false
+    }
+}
+
+/// Observes nothing.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+/// Everything a compression run produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompressionRecord {
+    /// The stress–strain curve, a row every `record_every` steps and at the last step.
+    pub curve: Vec<StressPoint>,
+    /// Every beam break, in time order (beam order within a step).
+    pub breaks: Vec<BeamBreak>,
+    /// Why the run ended.
+    pub stop: StopReason,
+}
+
+/// The compression experiment on a bonded sample.
+#[derive(Debug, Clone)]
+pub struct Compression {
+    /// The bonded dynamics.
+    pub engine: Engine,
+    /// Role of each grain.
+    pub roles: Vec<Role>,
+    /// Grains of the bottom layer.
+    pub bottom: Vec<u32>,
+    /// Grains of the top layer.
+    pub top: Vec<u32>,
+    /// Sample height `H0`, m.
+    pub height_m: f64,
+    /// Sample diameter `D0`, m.
+    pub diameter_m: f64,
+    /// Strain per step `ε̇Δt`.
+    pub strain_per_step: f64,
+    /// Speed of the top layer `v0`, m/s.
+    pub v0: f64,
+    /// Steps over which the top layer speeds up from rest to `v0`.
+    pub ramp_steps: u64,
+    /// Height of the top layer's grains at the start, m (for `ΔH`).
+    top_z0: f64,
+    /// Positions at the start of loading, m (for the reassembled sample).
+    pub initial_positions: Vec<Vector3<f64>>,
+    /// Beams broken so far.
+    pub broken: usize,
+    /// Largest stress so far, Pa, and the step it was reached at.
+    pub peak: (f64, u64),
+    stop_fraction: f64,
+    max_strain: f64,
+    record_every: u64,
+    stress: f64,
+}
+
+impl Compression {
+    /// Bonds `packing` on its Delaunay edges and sets up the loading of `config`.
+    pub fn new(packing: &Packing, config: &Config) -> Result<Self, Error> {
+        let m = &config.material;
+        let net = BeamNetwork::delaunay(
+            &packing.positions,
+            &packing.radii,
+            m.beam_youngs_modulus_pa,
+            m.beam_poisson,
+        )?;
+        Self::with_network(packing, net, config)
+    }
+
+    /// Sets up the loading of `config` for `packing` bonded by `net`.
+    pub fn with_network(
+        packing: &Packing,
+        net: BeamNetwork,
+        config: &Config,
+    ) -> Result<Self, Error> {
+        let m = &config.material;
+        let c = &config.compression;
+        let bodies = Bodies::at_rest(&packing.positions, &packing.radii, m.density_kg_m3);
+        let r_max = packing.radii.iter().cloned().fold(0.0, f64::max);
+        let z_lo = packing
+            .positions
+            .iter()
+            .zip(&packing.radii)
+            .map(|(p, r)| p.z - r)
+            .fold(f64::INFINITY, f64::min);
+        let z_hi = packing
+            .positions
+            .iter()
+            .zip(&packing.radii)
+            .map(|(p, r)| p.z + r)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let thickness = c.layer_thickness_rmax * r_max;
+        let roles: Vec<Role> = packing
+            .positions
+            .iter()
+            .map(|p| {
+                if p.z < z_lo + thickness {
+                    Role::Bottom
+                } else if p.z > z_hi - thickness {
+                    Role::Top
+                } else {
+                    Role::Free
+                }
+            })
+            .collect();
+        let of = |role: Role| -> Vec<u32> {
+            (0..roles.len() as u32)
+                .filter(|&i| roles[i as usize] == role)
+                .collect()
+        };
+        let (bottom, top) = (of(Role::Bottom), of(Role::Top));
+        if bottom.is_empty() || top.is_empty() || bottom.len() + top.len() == roles.len() {
+            return Err(Error::Setup(format!(
+                "the clamped layers ({} bottom, {} top grains of {}) leave nothing to compress; \
+                 check compression.layer_thickness_rmax",
+                bottom.len(),
+                top.len(),
+                roles.len()
+            )));
+        }
+        let contacts = ContactParams {
+            youngs: m.particle_youngs_modulus_pa,
+            poisson: m.particle_poisson,
+            // Set from the time step below.
+            damping: 0.0,
+            skin: c.skin_rmin * packing.r_min_m,
+            friction: m.friction,
+            tangential_ratio: c.tangential_ratio,
+        };
+        let params = EngineParams {
+            dt_fraction: c.dt_fraction,
+            beam_damping_ratio: c.beam_damping_ratio,
+            contacts: Some(contacts),
+            ..Default::default()
+        };
+        let mut engine = Engine::new(bodies, net, params);
+        if let Some(cp) = engine.params.contacts.as_mut() {
+            cp.damping = c.contact_damping_dt * engine.dt;
+        }
+        let height_m = z_hi - z_lo;
+        let v0 = c.strain_per_step * height_m / engine.dt;
+        let wave_speed = (m.beam_youngs_modulus_pa / m.density_kg_m3).sqrt();
+        let ramp_steps = (c.ramp_transits * height_m / wave_speed / engine.dt).round() as u64;
+        for (i, role) in roles.iter().enumerate() {
+            if *role != Role::Free {
+                engine.bodies.fixed[i] = true;
+            }
+        }
+        let top_z0 = top
+            .iter()
+            .map(|&i| packing.positions[i as usize].z)
+            .sum::<f64>()
+            / top.len() as f64;
+        Ok(Compression {
+            initial_positions: packing.positions.clone(),
+            engine,
+            roles,
+            bottom,
+            top,
+            height_m,
+            diameter_m: packing.diameter_m,
+            strain_per_step: c.strain_per_step,
+            v0,
+            ramp_steps,
+            top_z0,
+            broken: 0,
+            peak: (0.0, 0),
+            stop_fraction: c.stop_stress_fraction,
+            max_strain: c.max_strain,
+            record_every: c.record_every,
+            stress: 0.0,
+        })
+    }
+
+    /// Cross-section `π D0²/4`, m².
+    pub fn area_m2(&self) -> f64 {
+        0.25 * std::f64::consts::PI * self.diameter_m * self.diameter_m
+    }
+
+    /// Steps taken.
+    pub fn step_count(&self) -> u64 {
+        self.engine.step
+    }
+
+    /// The strain now, `ε = ΔH/H0`.
+    pub fn strain(&self) -> f64 {
+        self.strain_at(self.engine.step as f64)
+    }
+
+    /// The strain after `step` steps (fractional steps interpolate): `ε̇Δt · n(n+1)/(2 n_r)`
+    /// during the ramp of `n_r` steps, `ε̇Δt · ((n_r + 1)/2 + n − n_r)` after it.
+    pub fn strain_at(&self, step: f64) -> f64 {
+        let r = self.ramp_steps as f64;
+        let steps = if step <= r {
+            step * (step + 1.0) / (2.0 * r)
+        } else {
+            0.5 * (r + 1.0) + step - r
+        };
+        self.strain_per_step * steps
+    }
+
+    /// The top layer's mean height now minus at the start, over `H0`: the strain measured
+    /// from the positions (equal to [`Compression::strain`] to round-off).
+    pub fn measured_strain(&self) -> f64 {
+        let b = &self.engine.bodies;
+        let z = self.top.iter().map(|&i| b.pos[i as usize].z).sum::<f64>() / self.top.len() as f64;
+        (self.top_z0 - z) / self.height_m
+    }
+
+    /// The top layer's speed during step `step + 1` (from 1): a linear ramp to `v0`.
+    fn top_speed(&self, step: u64) -> f64 {
+        if step >= self.ramp_steps {
+            self.v0
+        } else {
+            self.v0 * step as f64 / self.ramp_steps as f64
+        }
+    }
+
+    /// The axial stress after the last step, Pa.
+    pub fn stress(&self) -> f64 {
+        self.stress
+    }
+
+    /// Fraction of the beams broken.
+    pub fn damage(&self) -> f64 {
+        self.broken as f64 / self.engine.net.len().max(1) as f64
+    }
+
+    /// The vertical force the sample exerts on the top layer after the last step, N.
+    fn top_force(&self) -> f64 {
+        // Summed in grain order: the same bits for any thread count.
+        self.top
+            .iter()
+            .map(|&i| self.engine.force[i as usize].z)
+            .sum()
+    }
+
+    /// Kinetic energy of the free grains, J.
+    pub fn kinetic_energy(&self) -> f64 {
+        let b = &self.engine.bodies;
+        let dt = self.engine.dt;
+        (0..b.len())
+            .filter(|&i| self.roles[i] == Role::Free)
+            .map(|i| {
+                0.5 * b.mass[i] * (b.x1[i] / dt).norm_squared()
+                    + 0.5 * b.inertia[i] * b.w0[i].norm_squared()
+            })
+            .sum()
+    }
+
+    /// The current row of the stress–strain curve.
+    pub fn point(&self) -> StressPoint {
+        StressPoint {
+            step: self.engine.step,
+            time_s: self.engine.step as f64 * self.engine.dt,
+            strain: self.strain(),
+            stress_pa: self.stress,
+            damage: self.damage(),
+            broken_beams: self.broken,
+            kinetic_energy_j: self.kinetic_energy(),
+            contact_pairs: self.engine.contact_pairs(),
+        }
+    }
+
+    /// One time step; returns the beams that broke in it.
+    pub fn step(&mut self) -> Vec<BeamBreak> {
+        let v = self.top_speed(self.engine.step + 1);
+        if self.engine.step <= self.ramp_steps {
+            for &i in &self.top {
+                self.engine
+                    .set_prescribed_velocity(i as usize, Vector3::new(0.0, 0.0, -v));
+            }
+        }
+        let breaks = self.engine.step();
+        self.broken += breaks.len();
+        self.stress = self.top_force() / self.area_m2();
+        if self.stress > self.peak.0 {
+            self.peak = (self.stress, self.engine.step);
+        }
+        breaks
+    }
+
+    /// Whether the stop rule says the run is over.
+    pub fn stop_reason(&self) -> Option<StopReason> {
+        if self.broken > 0 && self.peak.0 > 0.0 && self.stress <= self.stop_fraction * self.peak.0 {
+            Some(StopReason::StressDropped)
+        } else if self.strain() >= self.max_strain {
+            Some(StopReason::MaxStrain)
+        } else {
+            None
+        }
+    }
+
+    /// Runs until the stop rule ends it, reporting progress in strain (`max_strain` = 100 %)
+    /// and handing every step to `observer`.
+    pub fn run(
+        &mut self,
+        progress: &mut dyn Progress,
+        observer: &mut dyn Observer,
+    ) -> CompressionRecord {
+        let total = (self.max_strain / self.strain_per_step).ceil() as u64 + self.ramp_steps / 2;
+        progress.start("compression", total);
+        let mut curve = vec![self.point()];
+        observer.record(self, &curve[0]);
+        let mut breaks = Vec::new();
+        let report_every = (total / 1000).max(1);
+        let stop = loop {
+            let new = self.step();
+            observer.step(self, &new);
+            breaks.extend_from_slice(&new);
+            let stop = self
+                .stop_reason()
+                .or_else(|| observer.stop_requested().then_some(StopReason::Interrupted));
+            if self.engine.step.is_multiple_of(self.record_every) || stop.is_some() {
+                let p = self.point();
+                observer.record(self, &p);
+                curve.push(p);
+            }
+            if self.engine.step.is_multiple_of(report_every) {
+                progress.set(
+                    self.engine.step.min(total),
+                    &format!(
+                        "ε = {:.5}, σ = {:.1} MPa (peak {:.1}), {} beams broken",
+                        self.strain(),
+                        self.stress * 1e-6,
+                        self.peak.0 * 1e-6,
+                        self.broken
+                    ),
+                );
+            }
+            if let Some(stop) = stop {
+                break stop;
+            }
+        };
+        progress.finish();
+        CompressionRecord {
+            curve,
+            breaks,
+            stop,
+        }
+    }
+}

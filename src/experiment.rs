@@ -1,0 +1,267 @@
+//! The whole experiment as one library call: sample → bonds → compression → analysis
+//! (model.md §6–§8). The command line's `crackle run` and the examples drive this; the tables
+//! and the summary it returns are written by [`crate::io`].
+
+use serde::Serialize;
+
+use crate::Config;
+use crate::analysis::bursts::{Burst, group_bursts};
+use crate::analysis::curve::{CurveReading, read_curve};
+use crate::analysis::fragments::{Band, Fragments, damage_band, fragments};
+use crate::compression::{Compression, CompressionRecord, Observer, StopReason};
+use crate::engine::BeamBreak;
+use crate::error::Error;
+use crate::progress::Progress;
+use crate::sample::Packing;
+
+/// Everything a run produced, with its analysis.
+#[derive(Debug, Clone)]
+pub struct RunResult {
+    /// The compression record (curve and breaks).
+    pub record: CompressionRecord,
+    /// Bursts of the breaks.
+    pub bursts: Vec<Burst>,
+    /// Fragments at the end.
+    pub fragments: Fragments,
+    /// The damage band, if there are fragments outside the two residues.
+    pub band: Option<Band>,
+    /// The numbers of `summary.json`.
+    pub summary: Summary,
+}
+
+/// The run's key numbers (`summary.json`; meanings and units in docs/outputs.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// crackle's version.
+    pub crackle_version: &'static str,
+    /// Seed of the run.
+    pub seed: u64,
+    /// Preset the configuration started from.
+    pub preset: &'static str,
+    /// Grains.
+    pub particles: usize,
+    /// Beams at the start.
+    pub beams: usize,
+    /// Grains in the bottom and top clamped layers.
+    pub bottom_layer_particles: usize,
+    /// See `bottom_layer_particles`.
+    pub top_layer_particles: usize,
+    /// Steps taken.
+    pub steps: u64,
+    /// Time step, s.
+    pub dt_secs: f64,
+    /// Strain per step `ε̇Δt`.
+    pub strain_per_step: f64,
+    /// Speed of the top layer, m/s.
+    pub top_speed_m_s: f64,
+    /// Steps of the top layer's ramp from rest to full speed.
+    pub ramp_steps: u64,
+    /// Wall-clock time of the compression and its analysis, s.
+    pub wall_secs: f64,
+    /// Why the run stopped.
+    pub stop_reason: StopReason,
+    /// Strain at the end.
+    pub final_strain: f64,
+    /// Stress at the end, Pa.
+    pub final_stress_pa: f64,
+    /// Strain of the first beam break `ε0` (NaN if none broke).
+    pub first_break_strain: f64,
+    /// Yield strain `ε_Y` (NaN if not found).
+    pub yield_strain: f64,
+    /// Yield stress `σ_Y`, Pa.
+    pub yield_stress_pa: f64,
+    /// Strain at the peak `ε_c`.
+    pub peak_strain: f64,
+    /// Peak stress `σ_c`, Pa.
+    pub peak_stress_pa: f64,
+    /// Young's modulus from the elastic slope, Pa.
+    pub youngs_modulus_pa: f64,
+    /// Beams broken.
+    pub broken_beams: usize,
+    /// Final damage (fraction of beams broken).
+    pub final_damage: f64,
+    /// Breaks whose criterion was dominated by stretching.
+    pub stretching_breaks: usize,
+    /// `t_c` used, in steps.
+    pub tc_steps: f64,
+    /// Time for an elastic wave (speed `√(E/ρ_bulk)`) to cross `D0/2`, in steps.
+    pub wave_crossing_steps: f64,
+    /// Bursts.
+    pub bursts: usize,
+    /// Size of the largest burst (beams).
+    pub largest_burst: usize,
+    /// Strain of the largest burst.
+    pub largest_burst_strain: f64,
+    /// Sum of the broken beams' stored energies, J.
+    pub released_energy_j: f64,
+    /// Fraction of bursts (and of broken beams) before `σ` first reached `2/3 σ_c`.
+    pub bursts_before_two_thirds_peak: f64,
+    /// See `bursts_before_two_thirds_peak`.
+    pub breaks_before_two_thirds_peak: f64,
+    /// Angle of the damage band to the load axis, degrees (NaN if no band).
+    pub band_angle_deg: f64,
+    /// Width of the damage band in mean grain diameters (NaN if no band).
+    pub band_width_diameters: f64,
+    /// Fragments (single grains included).
+    pub fragments: usize,
+    /// Single grains with no intact beam.
+    pub single_grain_fragments: usize,
+    /// Mass fraction of the largest and second largest fragments.
+    pub largest_fragment_mass_fraction: f64,
+    /// See `largest_fragment_mass_fraction`.
+    pub second_fragment_mass_fraction: f64,
+    /// Packing fraction of the sample in its cylinder.
+    pub packing_fraction: f64,
+}
+
+/// Sets up the compression of `packing` (bonding it on its Delaunay edges).
+pub fn prepare(packing: &Packing, config: &Config) -> Result<Compression, Error> {
+    Compression::new(packing, config)
+}
+
+/// Runs the compression and analyses it.
+pub fn run(
+    mut compression: Compression,
+    packing: &Packing,
+    config: &Config,
+    progress: &mut dyn Progress,
+    observer: &mut dyn Observer,
+) -> RunResult {
+    let started = std::time::Instant::now();
+    let record = compression.run(progress, observer);
+    analyze(
+        &compression,
+        record,
+        packing,
+        config,
+        started.elapsed().as_secs_f64(),
+    )
+}
+
+/// The analysis of a finished compression (bursts, fragments, band, curve reading).
+pub fn analyze(
+    c: &Compression,
+    record: CompressionRecord,
+    packing: &Packing,
+    config: &Config,
+    wall_secs: f64,
+) -> RunResult {
+    let e = &c.engine;
+    let cc = &config.compression;
+    let strain: Vec<f64> = record.curve.iter().map(|p| p.strain).collect();
+    let stress: Vec<f64> = record.curve.iter().map(|p| p.stress_pa).collect();
+    let reading: CurveReading = read_curve(
+        &strain,
+        &stress,
+        cc.modulus_fit_low,
+        cc.modulus_fit_high,
+        cc.yield_deviation,
+    );
+    let volume = std::f64::consts::PI * 0.25 * c.diameter_m * c.diameter_m * c.height_m;
+    let grain_volume: f64 = packing
+        .radii
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+        .sum();
+    let packing_fraction = grain_volume / volume;
+    let rho_bulk = packing_fraction * config.material.density_kg_m3;
+    let wave_speed = (reading.youngs_modulus_pa.max(0.0) / rho_bulk).sqrt();
+    let wave_crossing_steps = 0.5 * c.diameter_m / wave_speed / e.dt;
+    let tc_steps = if config.bursts.tc_crossing_fraction > 0.0 && wave_crossing_steps.is_finite() {
+        config.bursts.tc_crossing_fraction * wave_crossing_steps
+    } else {
+        config.bursts.tc_steps
+    };
+    let bursts = group_bursts(&record.breaks, tc_steps, e.dt, |n| c.strain_at(n));
+    let frags = fragments(&e.net, &e.bodies.mass, &c.initial_positions);
+    let band = damage_band(
+        &frags,
+        &c.initial_positions,
+        &e.bodies.mass,
+        &e.bodies.radius,
+    );
+    let largest = bursts.iter().max_by_key(|b| (b.size, usize::MAX - b.id));
+    // The first step at which σ reached 2/3 σ_c.
+    let two_thirds_step = record
+        .curve
+        .iter()
+        .find(|p| p.stress_pa >= 2.0 / 3.0 * reading.peak_stress_pa)
+        .map_or(u64::MAX, |p| p.step);
+    let frac = |n: usize, of: usize| {
+        if of == 0 {
+            f64::NAN
+        } else {
+            n as f64 / of as f64
+        }
+    };
+    let last = record.curve.last().copied();
+    let summary = Summary {
+        crackle_version: env!("CARGO_PKG_VERSION"),
+        seed: config.seed,
+        preset: config.preset.name(),
+        particles: packing.len(),
+        beams: e.net.len(),
+        bottom_layer_particles: c.bottom.len(),
+        top_layer_particles: c.top.len(),
+        steps: e.step,
+        dt_secs: e.dt,
+        strain_per_step: c.strain_per_step,
+        top_speed_m_s: c.v0,
+        ramp_steps: c.ramp_steps,
+        wall_secs,
+        stop_reason: record.stop,
+        final_strain: last.map_or(0.0, |p| p.strain),
+        final_stress_pa: last.map_or(0.0, |p| p.stress_pa),
+        first_break_strain: record
+            .breaks
+            .first()
+            .map_or(f64::NAN, |b| c.strain_at(b.step as f64)),
+        yield_strain: reading.yield_strain,
+        yield_stress_pa: reading.yield_stress_pa,
+        peak_strain: reading.peak_strain,
+        peak_stress_pa: reading.peak_stress_pa,
+        youngs_modulus_pa: reading.youngs_modulus_pa,
+        broken_beams: record.breaks.len(),
+        final_damage: frac(record.breaks.len(), e.net.len()),
+        stretching_breaks: record
+            .breaks
+            .iter()
+            .filter(|b| b.dominant == crate::bonds::beam::Dominant::Stretching)
+            .count(),
+        tc_steps,
+        wave_crossing_steps,
+        bursts: bursts.len(),
+        largest_burst: largest.map_or(0, |b| b.size),
+        largest_burst_strain: largest.map_or(f64::NAN, |b| b.strain),
+        released_energy_j: record.breaks.iter().map(|b: &BeamBreak| b.energy_j).sum(),
+        bursts_before_two_thirds_peak: frac(
+            bursts
+                .iter()
+                .filter(|b| b.last_step < two_thirds_step)
+                .count(),
+            bursts.len(),
+        ),
+        breaks_before_two_thirds_peak: frac(
+            record
+                .breaks
+                .iter()
+                .filter(|b| b.step < two_thirds_step)
+                .count(),
+            record.breaks.len(),
+        ),
+        band_angle_deg: band.map_or(f64::NAN, |b| b.angle_deg),
+        band_width_diameters: band.map_or(f64::NAN, |b| b.width_diameters),
+        fragments: frags.list.len(),
+        single_grain_fragments: frags.list.iter().filter(|f| f.particles == 1).count(),
+        largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),
+        second_fragment_mass_fraction: frags.list.get(1).map_or(0.0, |f| f.mass_fraction),
+        packing_fraction,
+    };
+    RunResult {
+        record,
+        bursts,
+        fragments: frags,
+        band,
+        summary,
+    }
+}

@@ -1,0 +1,178 @@
+//! The compression experiment on a tiny sample at a higher strain rate (model.md §6–§8):
+//! the stress rises linearly with a positive modulus of the scale of the beams' `E_b`
+//! (a network of Delaunay beams is softer than its cement, never stiffer than ~1.2 E_b),
+//! beams break, bursts are maximal runs of breaks closer than `t_c`, the break log and the
+//! burst table agree (sizes sum to the broken-beam count, energies add up), fragments
+//! partition the grains, and 1 and 2 threads give the same bits.
+
+use crackle::analysis::lsq::fit_line;
+use crackle::compression::NoObserver;
+use crackle::experiment::{RunResult, analyze, prepare};
+use crackle::sample::{Packing, sediment};
+use crackle::{Config, Overrides};
+use std::sync::OnceLock;
+
+/// Narrow size distribution in a small cylinder (≈ 1 000 grains), loaded 2.8× faster than
+/// the paper (the top layer moves at ≈ 10⁻⁴ of the wave speed), up to a strain of 0.006.
+pub fn tiny_config(threads: usize) -> Config {
+    let text = "preset = \"small\"\n\
+        [sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
+        diameter_rmin = 40.0\nheight_rmin = 92.0\n\
+        [compression]\nstrain_per_step = 5e-7\nmax_strain = 0.006\nrecord_every = 10\n";
+    Config::resolve(
+        Some(("tiny.toml", text)),
+        &Overrides {
+            threads: Some(threads),
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+fn tiny_packing() -> &'static Packing {
+    static P: OnceLock<Packing> = OnceLock::new();
+    P.get_or_init(|| sediment(&tiny_config(0), &mut crackle::progress::Silent).0)
+}
+
+fn run(threads: usize) -> RunResult {
+    let config = tiny_config(threads);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let packing = tiny_packing();
+        let mut c = prepare(packing, &config).unwrap();
+        let record = c.run(&mut crackle::progress::Silent, &mut NoObserver);
+        analyze(&c, record, packing, &config, 0.0)
+    })
+}
+
+fn two_runs() -> &'static (RunResult, RunResult) {
+    static R: OnceLock<(RunResult, RunResult)> = OnceLock::new();
+    R.get_or_init(|| (run(1), run(2)))
+}
+
+#[test]
+fn stress_rises_linearly_then_beams_break() {
+    let (r, _) = two_runs();
+    let s = &r.summary;
+    let e_b = tiny_config(0).material.beam_youngs_modulus_pa;
+    assert!(s.particles > 500, "{} grains", s.particles);
+    assert!(
+        s.youngs_modulus_pa > 0.1 * e_b && s.youngs_modulus_pa < 1.2 * e_b,
+        "modulus {} Pa against E_b = {e_b} Pa",
+        s.youngs_modulus_pa
+    );
+    // Linear before the first break: a straight line explains σ to 2 % of its range.
+    let first = r.record.breaks[0].step;
+    let elastic: Vec<_> = r
+        .record
+        .curve
+        .iter()
+        .filter(|p| p.step < first && p.strain > 0.2 * s.first_break_strain)
+        .collect();
+    assert!(
+        elastic.len() >= 10,
+        "{} points before the first break",
+        elastic.len()
+    );
+    let x: Vec<f64> = elastic.iter().map(|p| p.strain).collect();
+    let y: Vec<f64> = elastic.iter().map(|p| p.stress_pa).collect();
+    let fit = fit_line(&x, &y, None).unwrap();
+    assert!(fit.slope > 0.0);
+    let range =
+        y.iter().cloned().fold(f64::MIN, f64::max) - y.iter().cloned().fold(f64::MAX, f64::min);
+    let worst = x
+        .iter()
+        .zip(&y)
+        .map(|(x, y)| (y - fit.intercept - fit.slope * x).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        worst < 0.02 * range,
+        "deviation {worst} Pa of a range {range} Pa"
+    );
+    assert!(s.broken_beams > 10, "{} beams broke", s.broken_beams);
+    assert!(s.first_break_strain > 0.0 && s.first_break_strain < s.peak_strain);
+    assert!(s.peak_stress_pa > 0.0);
+}
+
+#[test]
+fn bursts_are_maximal_runs_under_tc_and_agree_with_the_break_log() {
+    let (r, _) = two_runs();
+    let tc = r.summary.tc_steps;
+    let breaks = &r.record.breaks;
+    assert!(breaks.windows(2).all(|w| w[0].step <= w[1].step));
+    let mut next = 0;
+    for b in &r.bursts {
+        assert_eq!(b.first_break, next, "bursts must tile the break log");
+        let members = &breaks[b.first_break..b.first_break + b.size];
+        assert!(
+            members
+                .windows(2)
+                .all(|w| ((w[1].step - w[0].step) as f64) < tc)
+        );
+        assert_eq!(b.first_step, members[0].step);
+        assert_eq!(b.last_step, members[b.size - 1].step);
+        let energy: f64 = members.iter().map(|m| m.energy_j).sum();
+        assert!((b.energy_j - energy).abs() <= 1e-12 * energy);
+        next += b.size;
+    }
+    assert_eq!(
+        next,
+        breaks.len(),
+        "burst sizes must sum to the broken beams"
+    );
+    assert_eq!(r.summary.broken_beams, breaks.len());
+    for w in r.bursts.windows(2) {
+        assert!((w[1].first_step - w[0].last_step) as f64 >= tc);
+        let wait = (w[1].first_step - w[0].last_step) as f64 * r.summary.dt_secs;
+        assert!((w[0].waiting_time_s - wait).abs() <= 1e-12 * wait);
+    }
+    let total: f64 = r.bursts.iter().map(|b| b.energy_j).sum();
+    assert!((total - r.summary.released_energy_j).abs() <= 1e-9 * total);
+    // Every broken beam is broken in the network, and only those.
+    let c = &r.record;
+    let mut seen = std::collections::HashSet::new();
+    for b in &c.breaks {
+        assert!(seen.insert(b.beam), "beam {} broke twice", b.beam);
+        assert!(b.energy_j > 0.0);
+    }
+}
+
+#[test]
+fn fragments_partition_the_grains() {
+    let (r, _) = two_runs();
+    let f = &r.fragments;
+    let n = r.summary.particles;
+    assert_eq!(f.of_grain.len(), n);
+    assert_eq!(f.list.iter().map(|x| x.particles).sum::<usize>(), n);
+    let mut count = vec![0; f.list.len()];
+    for &g in &f.of_grain {
+        count[g] += 1;
+    }
+    for (k, frag) in f.list.iter().enumerate() {
+        assert_eq!(frag.id, k);
+        assert_eq!(count[k], frag.particles);
+    }
+    assert!(f.list.windows(2).all(|w| w[0].mass_kg >= w[1].mass_kg));
+    let fractions: f64 = f.list.iter().map(|x| x.mass_fraction).sum();
+    assert!((fractions - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn one_and_two_threads_give_identical_runs() {
+    let (a, b) = two_runs();
+    let bits = |r: &RunResult| -> Vec<u64> {
+        r.record
+            .curve
+            .iter()
+            .flat_map(|p| [p.stress_pa, p.kinetic_energy_j, p.damage])
+            .chain(r.record.breaks.iter().map(|b| b.energy_j))
+            .map(f64::to_bits)
+            .collect()
+    };
+    assert_eq!(a.record.breaks.len(), b.record.breaks.len());
+    assert!(bits(a) == bits(b), "1 and 2 threads differ");
+    assert_eq!(a.record.stop, b.record.stop);
+}
