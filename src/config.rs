@@ -243,7 +243,8 @@ pub struct CompressionConfig {
     /// starting at `v0` with a shock. Dimensionless, default 1; 0 for a sudden start.
     pub ramp_transits: f64,
     /// Damping ratio `ζ` of the beam dashpots on the elongation rate and the relative angular
-    /// velocity of the two ends, dimensionless. Default 0.1.
+    /// velocity of the two ends, dimensionless. Default 0 (see docs/reproduction.md: damped
+    /// networks harden instead of failing).
     pub beam_damping_ratio: f64,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
     /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
@@ -256,7 +257,11 @@ pub struct CompressionConfig {
     /// Stop rule: once the stress has peaked, the run ends when `σ` falls to this fraction of
     /// the peak stress `σ_c` ("the force on the top layer drops to zero"). Default 0.02.
     pub stop_stress_fraction: f64,
-    /// ... or when the strain reaches this value, whichever comes first. Default 0.02.
+    /// ... or when the strain has gone this far past the strain of the largest stress so far
+    /// without a new maximum (the peak is over and only residual, frictional strength is left).
+    /// Default 0.005.
+    pub post_peak_strain: f64,
+    /// ... or when the strain reaches this value, whichever comes first. Default 0.03.
     pub max_strain: f64,
     /// A row of stress_strain.csv every this many steps. Default 20.
     pub record_every: u64,
@@ -277,12 +282,13 @@ impl Default for CompressionConfig {
             layer_thickness_rmax: 2.0,
             dt_fraction: 0.1,
             ramp_transits: 1.0,
-            beam_damping_ratio: 0.1,
+            beam_damping_ratio: 0.0,
             contact_damping_dt: 2.0,
             tangential_ratio: 2.0 / 7.0,
             skin_rmin: 0.5,
             stop_stress_fraction: 0.02,
-            max_strain: 0.02,
+            post_peak_strain: 0.005,
+            max_strain: 0.03,
             record_every: 20,
             modulus_fit_low: 0.1,
             modulus_fit_high: 0.5,
@@ -627,6 +633,15 @@ impl Config {
             1.0,
             false,
             "[0, 1)",
+        )?;
+        range(
+            "compression.post_peak_strain",
+            c.post_peak_strain,
+            0.0,
+            false,
+            0.5,
+            true,
+            "(0, 0.5]",
         )?;
         range(
             "compression.max_strain",

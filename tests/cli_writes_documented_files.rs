@@ -198,3 +198,86 @@ fn export_writes_lammps_and_vtk() {
     assert!(v.contains(&format!("LINES {bonds} {}", 3 * bonds)));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `crackle run` writes the tables with the documented headers, `summary.json` with the
+/// documented keys, and the recording; the burst sizes in `bursts.csv` sum to the rows of
+/// `breaks.csv` and to `broken_beams`.
+#[test]
+fn run_writes_the_documented_files() {
+    let dir = common::temp_dir("cli-run");
+    let cfg = dir.join("run.toml");
+    std::fs::write(
+        &cfg,
+        "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
+         diameter_rmin = 40.0\nheight_rmin = 92.0\n\
+         [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.005\n",
+    )
+    .unwrap();
+    let out = dir.join("out");
+    let status = crackle()
+        .args(["run", "--quiet", "--config"])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap();
+    let headers = [
+        ("stress_strain.csv", crackle::io::STRESS_STRAIN_HEADER),
+        ("breaks.csv", crackle::io::BREAKS_HEADER),
+        ("bursts.csv", crackle::io::BURSTS_HEADER),
+        ("fragments.csv", crackle::io::FRAGMENTS_HEADER),
+    ];
+    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/outputs.md"))
+        .unwrap();
+    for (name, header) in headers {
+        assert_eq!(read(name).lines().next(), Some(header), "{name}");
+        for column in header.split(',') {
+            assert!(docs.contains(&format!("`{column}`")), "docs/outputs.md lacks `{column}`");
+        }
+    }
+    let summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
+    for key in [
+        "particles",
+        "beams",
+        "steps",
+        "dt_secs",
+        "wall_secs",
+        "first_break_strain",
+        "yield_strain",
+        "peak_strain",
+        "peak_stress_pa",
+        "youngs_modulus_pa",
+        "broken_beams",
+        "bursts",
+        "largest_burst",
+        "band_angle_deg",
+        "band_width_diameters",
+        "fragments",
+        "largest_fragment_mass_fraction",
+        "second_fragment_mass_fraction",
+        "seed",
+        "crackle_version",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.json lacks `{key}`");
+        assert!(docs.contains(&format!("`{key}`")), "docs/outputs.md lacks `{key}`");
+    }
+    let breaks = read("breaks.csv").lines().count() - 1;
+    let sizes: usize = read("bursts.csv")
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(sizes, breaks);
+    assert_eq!(summary["broken_beams"].as_u64().unwrap() as usize, breaks);
+    let particles: usize = read("fragments.csv")
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(summary["particles"].as_u64().unwrap() as usize, particles);
+    let rrd = std::fs::metadata(out.join("run.rrd")).unwrap();
+    assert!(rrd.len() > 1000, "run.rrd has {} bytes", rrd.len());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -16,8 +16,7 @@ enum Stage {
     Sample,
     /// Delaunay tetrahedralization of the preset's sample (the beam network's edges).
     Bonds,
-    /// Steps of the bonded dynamics of the preset's sample (beams only: contacts and loading
-    /// are not in the engine yet).
+    /// Steps of the compression of the preset's sample (beams, contacts, clamped layers).
     Step,
 }
 
@@ -85,31 +84,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
         }
         Stage::Step => {
             let (packing, _) = sediment(&config, &mut Silent);
-            let m = &config.material;
-            let net = crackle::bonds::network::BeamNetwork::delaunay(
-                &packing.positions,
-                &packing.radii,
-                m.beam_youngs_modulus_pa,
-                m.beam_poisson,
-            )?;
-            let beams = net.len();
-            let bodies = crackle::engine::Bodies::at_rest(
-                &packing.positions,
-                &packing.radii,
-                m.density_kg_m3,
-            );
-            let mut engine = crackle::engine::Engine::new(bodies, net, Default::default());
-            // A small uniform stretch rate so that the beams carry load.
-            for i in 0..packing.len() {
-                let v = packing.positions[i] * 1e-3;
-                engine.set_velocity(i, v);
-            }
+            let mut run = crackle::experiment::prepare(&packing, &config)?;
+            let beams = run.engine.net.len();
             for _ in 0..20 {
-                engine.step();
+                run.step();
             }
             let t = Instant::now();
             for _ in 0..args.steps {
-                engine.step();
+                run.step();
             }
             let secs = t.elapsed().as_secs_f64();
             let threads = rayon::current_num_threads();

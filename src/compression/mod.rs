@@ -12,8 +12,9 @@
 //!
 //! Stop rule: once the stress has been positive and at least one beam has broken, the run
 //! ends at the first step where `σ ≤ stop_stress_fraction · σ_c` with `σ_c` the largest
-//! stress so far ("the force on the top layer drops to zero"), or when `ε` reaches
-//! `max_strain`, whichever comes first.
+//! stress so far ("the force on the top layer drops to zero"), or once the strain has gone
+//! `post_peak_strain` past that of the largest stress without a new maximum (residual,
+//! frictional strength only), or when `ε` reaches `max_strain`, whichever comes first.
 //!
 //! Grains interact through their beams and, once unbonded, through damped Hertz contacts
 //! with Cundall–Strack friction (model.md §4).
@@ -68,6 +69,8 @@ pub struct StressPoint {
 pub enum StopReason {
     /// The stress fell to `stop_stress_fraction · σ_c` after the peak.
     StressDropped,
+    /// The strain went `post_peak_strain` past the peak without a new maximum.
+    PastPeak,
     /// The strain reached `max_strain`.
     MaxStrain,
     /// The observer asked to stop.
@@ -133,6 +136,7 @@ pub struct Compression {
     /// Largest stress so far, Pa, and the step it was reached at.
     pub peak: (f64, u64),
     stop_fraction: f64,
+    post_peak_strain: f64,
     max_strain: f64,
     record_every: u64,
     stress: f64,
@@ -250,6 +254,7 @@ impl Compression {
             broken: 0,
             peak: (0.0, 0),
             stop_fraction: c.stop_stress_fraction,
+            post_peak_strain: c.post_peak_strain,
             max_strain: c.max_strain,
             record_every: c.record_every,
             stress: 0.0,
@@ -368,6 +373,10 @@ impl Compression {
     pub fn stop_reason(&self) -> Option<StopReason> {
         if self.broken > 0 && self.peak.0 > 0.0 && self.stress <= self.stop_fraction * self.peak.0 {
             Some(StopReason::StressDropped)
+        } else if self.broken > 0
+            && self.strain() - self.strain_at(self.peak.1 as f64) >= self.post_peak_strain
+        {
+            Some(StopReason::PastPeak)
         } else if self.strain() >= self.max_strain {
             Some(StopReason::MaxStrain)
         } else {
