@@ -229,12 +229,15 @@ fn run_writes_the_documented_files() {
         ("bursts.csv", crackle::io::BURSTS_HEADER),
         ("fragments.csv", crackle::io::FRAGMENTS_HEADER),
     ];
-    let docs = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/outputs.md"))
-        .unwrap();
+    let docs =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/outputs.md")).unwrap();
     for (name, header) in headers {
         assert_eq!(read(name).lines().next(), Some(header), "{name}");
         for column in header.split(',') {
-            assert!(docs.contains(&format!("`{column}`")), "docs/outputs.md lacks `{column}`");
+            assert!(
+                docs.contains(&format!("`{column}`")),
+                "docs/outputs.md lacks `{column}`"
+            );
         }
     }
     let summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
@@ -261,7 +264,10 @@ fn run_writes_the_documented_files() {
         "crackle_version",
     ] {
         assert!(summary.get(key).is_some(), "summary.json lacks `{key}`");
-        assert!(docs.contains(&format!("`{key}`")), "docs/outputs.md lacks `{key}`");
+        assert!(
+            docs.contains(&format!("`{key}`")),
+            "docs/outputs.md lacks `{key}`"
+        );
     }
     let breaks = read("breaks.csv").lines().count() - 1;
     let sizes: usize = read("bursts.csv")

@@ -341,3 +341,174 @@ pub fn stiffness_matrix(section: &BeamSection, axis: &Vector3<f64>) -> SMatrix<f
     }
     t * k * t.transpose()
 }
+
+/// A beam's constants in the form the time step needs, for a beam whose two end frames are
+/// one and the same body-frame triad (true for grains bonded in their reference orientation,
+/// as crackle bonds them). Then the twist needs no frame at all: with `A = R_a F`,
+/// `B = R_b F` and `F` orthonormal, `Σ_k a_k × b_k` has the components `ε_ijl (R_a R_bᵀ)_jl`,
+/// independent of `F`; and each end's beam axis is its grain's rotation of the bonding axis.
+/// The stiffnesses are divided out once. [`deformation_fast`] gives the same deformation as
+/// [`deformation_rotated`] to round-off (a unit test checks it).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BeamKernel {
+    /// The beam axis at bonding, in both grains' body frames.
+    pub axis0: Vector3<f64>,
+    /// `l0`, m.
+    pub l0: f64,
+    /// `1/l0`, 1/m.
+    pub inv_l0: f64,
+    /// `E_b S/l0`, N/m.
+    pub k_axial: f64,
+    /// `E_b I/l0`, N·m.
+    pub k_bend: f64,
+    /// `G_b J/l0`, N·m.
+    pub k_twist: f64,
+}
+
+impl BeamKernel {
+    /// The kernel of a beam, or `None` when its two end frames differ.
+    pub fn new(section: &BeamSection, frames: &BeamFrames) -> Option<Self> {
+        (frames.body_a == frames.body_b).then(|| BeamKernel {
+            axis0: frames.body_a.column(0).into_owned(),
+            l0: section.l0,
+            inv_l0: 1.0 / section.l0,
+            k_axial: section.axial_stiffness(),
+            k_bend: section.bending_stiffness(),
+            k_twist: section.torsion_stiffness(),
+        })
+    }
+}
+
+/// [`deformation_rotated`] for a beam described by its [`BeamKernel`].
+#[inline]
+pub fn deformation_fast(
+    kernel: &BeamKernel,
+    r_a: Vector3<f64>,
+    rot_a: &Matrix3<f64>,
+    r_b: Vector3<f64>,
+    rot_b: &Matrix3<f64>,
+) -> Deformation {
+    let chord = r_b - r_a;
+    let length = chord.norm();
+    let axis = chord / length;
+    let a_x = rot_a * kernel.axis0;
+    let b_x = rot_b * kernel.axis0;
+    // (R_a R_bᵀ)_jl = row j of R_a · row l of R_b.
+    let m = |j: usize, l: usize| {
+        rot_a[(j, 0)] * rot_b[(l, 0)]
+            + rot_a[(j, 1)] * rot_b[(l, 1)]
+            + rot_a[(j, 2)] * rot_b[(l, 2)]
+    };
+    let relative = Vector3::new(m(1, 2) - m(2, 1), m(2, 0) - m(0, 2), m(0, 1) - m(1, 0)) * 0.5;
+    Deformation {
+        axis,
+        length,
+        elongation: length - kernel.l0,
+        theta_a: axis.cross(&a_x),
+        theta_b: axis.cross(&b_x),
+        twist: axis.dot(&relative),
+    }
+}
+
+/// [`elastic_load`] with the kernel's stiffnesses.
+#[inline]
+pub fn elastic_load_fast(kernel: &BeamKernel, d: &Deformation) -> BeamLoad {
+    let bend_a = -(4.0 * d.theta_a + 2.0 * d.theta_b) * kernel.k_bend;
+    let bend_b = -(2.0 * d.theta_a + 4.0 * d.theta_b) * kernel.k_bend;
+    let shear_b = d.axis.cross(&(bend_a + bend_b)) / d.length;
+    let axial_b = -d.axis * (kernel.k_axial * d.elongation);
+    let torsion = d.axis * (kernel.k_twist * d.twist);
+    BeamLoad {
+        force_a: -(shear_b + axial_b),
+        moment_a: bend_a + torsion,
+        force_b: shear_b + axial_b,
+        moment_b: bend_b - torsion,
+    }
+}
+
+/// [`break_criterion`] with the kernel's `1/l0`.
+#[inline]
+pub fn break_criterion_fast(
+    kernel: &BeamKernel,
+    d: &Deformation,
+    thresholds: &BreakThresholds,
+) -> Option<(f64, Dominant)> {
+    if d.elongation <= 0.0 {
+        return None;
+    }
+    let strain = d.elongation * kernel.inv_l0;
+    let stretch = (strain / thresholds.strain).powi(2);
+    let bend = d
+        .theta_a
+        .norm_squared()
+        .max(d.theta_b.norm_squared())
+        .sqrt()
+        / thresholds.angle;
+    let dominant = if stretch >= bend {
+        Dominant::Stretching
+    } else {
+        Dominant::Bending
+    };
+    Some((stretch + bend, dominant))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fast_kernel_matches_the_general_element() {
+        // Grains bonded in the reference orientation, then moved and turned by finite amounts.
+        let r_a = Vector3::new(0.1, -0.2, 0.3);
+        let r_b = Vector3::new(1.0, 0.4, -0.1);
+        let identity = UnitQuaternion::identity();
+        let section = BeamSection::new(0.4, 0.6, (r_b - r_a).norm(), 6e9, 0.2);
+        let frames = BeamFrames::at_bonding(r_a, r_b, &identity, &identity);
+        let kernel = BeamKernel::new(&section, &frames).unwrap();
+        let q_a = UnitQuaternion::from_scaled_axis(Vector3::new(0.02, -0.01, 0.03));
+        let q_b = UnitQuaternion::from_scaled_axis(Vector3::new(-0.015, 0.025, 0.01));
+        // Stretched by ≈ 0.4 % and sheared.
+        let ra = r_a + Vector3::new(0.003, 0.0, -0.002);
+        let rb = r_b + (r_b - r_a) * 0.004 + Vector3::new(0.0, 0.004, 0.001);
+        let rot_a = q_a.to_rotation_matrix().into_inner();
+        let rot_b = q_b.to_rotation_matrix().into_inner();
+        let slow = deformation_rotated(&section, &frames, ra, &rot_a, rb, &rot_b);
+        let fast = deformation_fast(&kernel, ra, &rot_a, rb, &rot_b);
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-13 * (1.0 + y.abs());
+        assert!(close(fast.elongation, slow.elongation));
+        assert!(
+            close(fast.twist, slow.twist),
+            "{} vs {}",
+            fast.twist,
+            slow.twist
+        );
+        assert!(slow.twist.abs() > 1e-3, "the case must twist");
+        for k in 0..3 {
+            assert!(close(fast.theta_a[k], slow.theta_a[k]));
+            assert!(close(fast.theta_b[k], slow.theta_b[k]));
+        }
+        let (lf, ls) = (
+            elastic_load_fast(&kernel, &fast),
+            elastic_load(&section, &slow),
+        );
+        for (f, s) in [
+            (lf.force_a, ls.force_a),
+            (lf.force_b, ls.force_b),
+            (lf.moment_a, ls.moment_a),
+            (lf.moment_b, ls.moment_b),
+        ] {
+            assert!((f - s).norm() <= 1e-12 * s.norm());
+        }
+        let t = BreakThresholds::default();
+        let (cf, cs) = (
+            break_criterion_fast(&kernel, &fast, &t).unwrap(),
+            break_criterion(&section, &slow, &t).unwrap(),
+        );
+        assert!(close(cf.0, cs.0));
+        assert_eq!(cf.1, cs.1);
+        // Frames that differ have no kernel.
+        let turned = UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.5));
+        let other = BeamFrames::at_bonding(r_a, r_b, &identity, &turned);
+        assert!(BeamKernel::new(&section, &other).is_none());
+    }
+}

@@ -25,8 +25,9 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::bonds::beam::{
-    BeamLoad, BreakThresholds, Dominant, break_criterion, deformation, deformation_rotated,
-    elastic_load, stored_energy,
+    BeamKernel, BeamLoad, BreakThresholds, Dominant, break_criterion, break_criterion_fast,
+    deformation, deformation_fast, deformation_rotated, elastic_load, elastic_load_fast,
+    stored_energy,
 };
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{ContactList, ContactParams, cundall_strack, hertz_normal, hertz_stiffness};
@@ -190,6 +191,10 @@ pub struct Engine {
     dashpot_ratio: f64,
     /// Scratch: each grain's rotation matrix.
     rot: Vec<Matrix3<f64>>,
+    /// The beams' kernels, if every beam has one (else empty: the general element is used).
+    kernels: Vec<BeamKernel>,
+    /// Per-grain buffers of the Gear step, kept between steps.
+    scratch: GearScratch,
     /// For grain i, `incidence[offsets[i]..offsets[i+1]]` lists its beams with the end it
     /// holds (`true` for end a), in beam order.
     offsets: Vec<usize>,
@@ -204,6 +209,17 @@ pub struct Engine {
     contact_moment: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// Pairs held by an intact beam (they feel no contact force).
     bonded: HashSet<(u32, u32)>,
+}
+
+/// Per-grain buffers of a Gear step (orientation and angular velocity before the step, the
+/// forward rotation, the predicted velocities), kept so that a step allocates nothing.
+#[derive(Debug, Clone, Default)]
+struct GearScratch {
+    old_q: Vec<UnitQuaternion<f64>>,
+    old_w: Vec<Vector3<f64>>,
+    forward: Vec<Vector3<f64>>,
+    velocity: Vec<Vector3<f64>>,
+    spin: Vec<Vector3<f64>>,
 }
 
 /// Largest angular frequency of any beam channel over its grains.
@@ -255,6 +271,7 @@ fn beam_loads(
     net: &BeamNetwork,
     params: &EngineParams,
     dashpot: &[[f64; 2]],
+    kernels: &[BeamKernel],
     pos: &[Vector3<f64>],
     q: &[UnitQuaternion<f64>],
     vel: &[Vector3<f64>],
@@ -282,9 +299,24 @@ fn beam_loads(
                 return;
             }
             let (i, j) = (net.a[k] as usize, net.b[k] as usize);
-            let s = &net.section[k];
-            let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
-            let mut load = elastic_load(s, &d);
+            // The kernel when every beam has one (grains bonded in their reference
+            // orientation), the general element otherwise.
+            let (d, mut load, criterion) = if let Some(kernel) = kernels.get(k) {
+                let d = deformation_fast(kernel, pos[i], &rot[i], pos[j], &rot[j]);
+                let criterion = params
+                    .breaking
+                    .then(|| break_criterion_fast(kernel, &d, &params.thresholds))
+                    .flatten();
+                (d, elastic_load_fast(kernel, &d), criterion)
+            } else {
+                let s = &net.section[k];
+                let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
+                let criterion = params
+                    .breaking
+                    .then(|| break_criterion(s, &d, &params.thresholds))
+                    .flatten();
+                (d, elastic_load(s, &d), criterion)
+            };
             if damped {
                 // Dashpots on the elongation rate and on the relative angular velocity.
                 let [c_axial, c_spin] = dashpot[k];
@@ -295,11 +327,7 @@ fn beam_loads(
                 load.moment_a += spin;
                 load.moment_b -= spin;
             }
-            *crit_out = if params.breaking {
-                break_criterion(s, &d, &params.thresholds)
-            } else {
-                None
-            };
+            *crit_out = criterion;
             *load_out = Some(load);
         });
 }
@@ -369,6 +397,14 @@ impl Engine {
     /// Each grain's force and moment from its beams' current loads, its contacts and the
     /// external force, summed in a fixed order.
     fn gather(&self) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
+        let n = self.bodies.len();
+        let (mut force, mut moment) = (vec![Vector3::zeros(); n], vec![Vector3::zeros(); n]);
+        self.gather_into(&mut force, &mut moment);
+        (force, moment)
+    }
+
+    /// [`Engine::gather`] into `force` and `moment` (one entry per grain).
+    fn gather_into(&self, force: &mut [Vector3<f64>], moment: &mut [Vector3<f64>]) {
         let contact_force = &self.contact_force;
         let contact_moment = &self.contact_moment;
         let cl = &self.contact_list;
@@ -379,9 +415,12 @@ impl Engine {
         let offsets = &self.offsets;
         let incidence = &self.incidence;
         let external = &self.external_force;
-        (0..self.bodies.len())
-            .into_par_iter()
-            .map(|i| {
+        force
+            .par_iter_mut()
+            .zip(moment.par_iter_mut())
+            .enumerate()
+            .with_min_len(256)
+            .for_each(|(i, (f_out, m_out))| {
                 let mut f = external[i];
                 let mut m = Vector3::zeros();
                 for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
@@ -408,9 +447,9 @@ impl Engine {
                         }
                     }
                 }
-                (f, m)
-            })
-            .unzip()
+                *f_out = f;
+                *m_out = m;
+            });
     }
 
     /// Recomputes the beams' dashpot coefficients if the damping ratio changed.
@@ -445,6 +484,7 @@ impl Engine {
                 &engine.net,
                 &engine.params,
                 &engine.dashpot,
+                &engine.kernels,
                 &pos,
                 &q,
                 &vel,
@@ -523,6 +563,8 @@ impl Engine {
             dashpot: Vec::new(),
             dashpot_ratio: 0.0,
             rot: Vec::new(),
+            kernels: Vec::new(),
+            scratch: GearScratch::default(),
             offsets,
             incidence,
             started: false,
@@ -531,6 +573,10 @@ impl Engine {
             contact_moment: Vec::new(),
             bonded: HashSet::new(),
         };
+        engine.kernels = (0..engine.net.len())
+            .map(|k| BeamKernel::new(&engine.net.section[k], &engine.net.frames[k]))
+            .collect::<Option<Vec<_>>>()
+            .unwrap_or_default();
         engine.bonded = (0..engine.net.len())
             .filter(|&k| engine.net.intact[k])
             .map(|k| (engine.net.a[k], engine.net.b[k]))
@@ -656,6 +702,7 @@ impl Engine {
             &self.net,
             &self.params,
             &self.dashpot,
+            &self.kernels,
             &b.pos,
             &b.q,
             velocity,
@@ -668,10 +715,15 @@ impl Engine {
         // Breaking: the beam is gone from this step on.
         let mut breaks = Vec::new();
         let mut unbonded = Vec::new();
-        for k in 0..self.net.len() {
-            if let Some((value, dominant)) = self.criteria[k]
-                && value > 1.0
-            {
+        let over: Vec<usize> = self
+            .criteria
+            .par_iter()
+            .enumerate()
+            .with_min_len(4096)
+            .filter_map(|(k, c)| matches!(c, Some((v, _)) if *v > 1.0).then_some(k))
+            .collect();
+        for k in over {
+            if let Some((_, dominant)) = self.criteria[k] {
                 let b = &self.bodies;
                 let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
                 let s = &self.net.section[k];
@@ -695,12 +747,20 @@ impl Engine {
         self.contact_list.insert_pairs(&unbonded);
         if self.params.contacts.is_some() {
             // Contacts see the same positions as the beams (breaking moves nothing).
-            let positions = self.bodies.pos.clone();
+            let positions = std::mem::take(&mut self.bodies.pos);
             self.update_contacts(&positions, velocity, spin, true);
+            self.bodies.pos = positions;
         }
 
         // Gather per grain in a fixed order.
-        let (force, moment) = self.gather();
+        let (mut force, mut moment) = (
+            std::mem::take(&mut self.force),
+            std::mem::take(&mut self.moment),
+        );
+        let n = self.bodies.len();
+        force.resize(n, Vector3::zeros());
+        moment.resize(n, Vector3::zeros());
+        self.gather_into(&mut force, &mut moment);
         self.force = force;
         self.moment = moment;
         breaks
@@ -716,60 +776,118 @@ impl Engine {
             return self.step_verlet();
         }
         let dt = self.dt;
+        let n = self.bodies.len();
+        // 1. Predict; keep the old state of what the corrector needs. Grain by grain, in
+        // parallel (each grain's arithmetic is the same whatever the thread).
+        let mut scratch = std::mem::take(&mut self.scratch);
+        scratch.old_q.clone_from(&self.bodies.q);
+        scratch.old_w.clone_from(&self.bodies.w0);
+        scratch.forward.resize(n, Vector3::zeros());
         let b = &mut self.bodies;
-        // 1. Predict; keep the old state of what the corrector needs.
-        let old_q = b.q.clone();
-        let old_w = b.w0.clone();
+        b.pos
+            .par_iter_mut()
+            .zip(b.x1.par_iter_mut())
+            .zip(b.x2.par_iter_mut())
+            .zip(b.x3.par_iter())
+            .with_min_len(512)
+            .for_each(|(((p, x1), x2), x3)| {
+                *p += *x1 + *x2 + *x3;
+                *x1 += 2.0 * *x2 + 3.0 * *x3;
+                *x2 += 3.0 * *x3;
+            });
         // The rotation over the step from the Taylor series of ω at its start (the integral of
         // the predictor's polynomial): `Δt (y0 + y1/2 + y2/3 + y3/4)`.
-        let forward: Vec<Vector3<f64>> = (0..b.len())
-            .map(|i| (b.w0[i] + b.w1[i] / 2.0 + b.w2[i] / 3.0 + b.w3[i] / 4.0) * dt)
-            .collect();
-        for i in 0..b.len() {
-            b.pos[i] += b.x1[i] + b.x2[i] + b.x3[i];
-            b.x1[i] += 2.0 * b.x2[i] + 3.0 * b.x3[i];
-            b.x2[i] += 3.0 * b.x3[i];
-            b.w0[i] += b.w1[i] + b.w2[i] + b.w3[i];
-            b.w1[i] += 2.0 * b.w2[i] + 3.0 * b.w3[i];
-            b.w2[i] += 3.0 * b.w3[i];
-            b.q[i] = UnitQuaternion::from_scaled_axis(forward[i]) * old_q[i];
-        }
+        scratch
+            .forward
+            .par_iter_mut()
+            .zip(b.q.par_iter_mut())
+            .zip(b.w0.par_iter_mut())
+            .zip(b.w1.par_iter_mut())
+            .zip(b.w2.par_iter_mut())
+            .zip(b.w3.par_iter())
+            .with_min_len(512)
+            .for_each(|(((((f, q), w0), w1), w2), w3)| {
+                *f = (*w0 + *w1 / 2.0 + *w2 / 3.0 + *w3 / 4.0) * dt;
+                *w0 += *w1 + *w2 + *w3;
+                *w1 += 2.0 * *w2 + 3.0 * *w3;
+                *w2 += 3.0 * *w3;
+                *q = UnitQuaternion::from_scaled_axis(*f) * *q;
+            });
 
         // 2.–4. Loads, breaking and gather at the predicted state.
-        let velocity: Vec<Vector3<f64>> = self.bodies.x1.iter().map(|x| x / dt).collect();
-        let spin = self.bodies.w0.clone();
-        let breaks = self.evaluate(&velocity, &spin);
+        scratch.velocity.resize(n, Vector3::zeros());
+        scratch
+            .velocity
+            .par_iter_mut()
+            .zip(self.bodies.x1.par_iter())
+            .for_each(|(v, x)| *v = x / dt);
+        scratch.spin.clone_from(&self.bodies.w0);
+        let breaks = self.evaluate(&scratch.velocity, &scratch.spin);
 
         // 5. Correct.
         let b = &mut self.bodies;
-        for i in 0..b.len() {
-            if b.fixed[i] {
-                // Prescribed motion: undo the prediction's change of velocity.
-                b.x1[i] -= 2.0 * b.x2[i] + 3.0 * b.x3[i];
-                b.x2[i] = Vector3::zeros();
-                b.x3[i] = Vector3::zeros();
-                b.w1[i] = Vector3::zeros();
-                b.w2[i] = Vector3::zeros();
-                b.w3[i] = Vector3::zeros();
-                b.w0[i] = old_w[i];
-                b.q[i] = UnitQuaternion::from_scaled_axis(old_w[i] * dt) * old_q[i];
-                continue;
-            }
-            let delta = self.force[i] / b.mass[i] * (0.5 * dt * dt) - b.x2[i];
-            b.pos[i] += GEAR_C[0] * delta;
-            b.x1[i] += GEAR_C[1] * delta;
-            b.x2[i] += GEAR_C[2] * delta;
-            b.x3[i] += GEAR_C[3] * delta;
-            let delta = self.moment[i] / b.inertia[i] * dt - b.w1[i];
-            b.w0[i] += GEAR_C_FIRST_ORDER[0] * delta;
-            b.w1[i] += GEAR_C_FIRST_ORDER[1] * delta;
-            b.w2[i] += GEAR_C_FIRST_ORDER[2] * delta;
-            b.w3[i] += GEAR_C_FIRST_ORDER[3] * delta;
-            // The mean of the forward series from the start and the backward series from the
-            // corrected end of the step: fourth order in Δt.
-            let backward = (b.w0[i] - b.w1[i] / 2.0 + b.w2[i] / 3.0 - b.w3[i] / 4.0) * dt;
-            b.q[i] = UnitQuaternion::from_scaled_axis((forward[i] + backward) * 0.5) * old_q[i];
-        }
+        let (force, moment) = (&self.force, &self.moment);
+        b.pos
+            .par_iter_mut()
+            .zip(b.x1.par_iter_mut())
+            .zip(b.x2.par_iter_mut())
+            .zip(b.x3.par_iter_mut())
+            .zip(b.fixed.par_iter())
+            .zip(force.par_iter().zip(b.mass.par_iter()))
+            .with_min_len(512)
+            .for_each(|(((((p, x1), x2), x3), fixed), (f, m))| {
+                if *fixed {
+                    // Prescribed motion: undo the prediction's change of velocity.
+                    *x1 -= 2.0 * *x2 + 3.0 * *x3;
+                    *x2 = Vector3::zeros();
+                    *x3 = Vector3::zeros();
+                    return;
+                }
+                let delta = f / *m * (0.5 * dt * dt) - *x2;
+                *p += GEAR_C[0] * delta;
+                *x1 += GEAR_C[1] * delta;
+                *x2 += GEAR_C[2] * delta;
+                *x3 += GEAR_C[3] * delta;
+            });
+        let (old_q, old_w, forward) = (&scratch.old_q, &scratch.old_w, &scratch.forward);
+        b.q.par_iter_mut()
+            .zip(b.w0.par_iter_mut())
+            .zip(b.w1.par_iter_mut())
+            .zip(b.w2.par_iter_mut())
+            .zip(b.w3.par_iter_mut())
+            .zip(
+                b.fixed
+                    .par_iter()
+                    .zip(moment.par_iter().zip(b.inertia.par_iter())),
+            )
+            .zip(
+                old_q
+                    .par_iter()
+                    .zip(old_w.par_iter().zip(forward.par_iter())),
+            )
+            .with_min_len(512)
+            .for_each(
+                |((((((q, w0), w1), w2), w3), (fixed, (m, inertia))), (q_old, (w_old, fwd)))| {
+                    if *fixed {
+                        *w1 = Vector3::zeros();
+                        *w2 = Vector3::zeros();
+                        *w3 = Vector3::zeros();
+                        *w0 = *w_old;
+                        *q = UnitQuaternion::from_scaled_axis(*w_old * dt) * *q_old;
+                        return;
+                    }
+                    let delta = m / *inertia * dt - *w1;
+                    *w0 += GEAR_C_FIRST_ORDER[0] * delta;
+                    *w1 += GEAR_C_FIRST_ORDER[1] * delta;
+                    *w2 += GEAR_C_FIRST_ORDER[2] * delta;
+                    *w3 += GEAR_C_FIRST_ORDER[3] * delta;
+                    // The mean of the forward series from the start and the backward series
+                    // from the corrected end of the step: fourth order in Δt.
+                    let backward = (*w0 - *w1 / 2.0 + *w2 / 3.0 - *w3 / 4.0) * dt;
+                    *q = UnitQuaternion::from_scaled_axis((*fwd + backward) * 0.5) * *q_old;
+                },
+            );
+        self.scratch = scratch;
         self.step += 1;
         breaks
     }
