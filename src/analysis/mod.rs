@@ -6,3 +6,4 @@ pub mod bursts;
 pub mod curve;
 pub mod fragments;
 pub mod lsq;
+pub mod powerlaw;

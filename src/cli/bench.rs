@@ -18,6 +18,9 @@ enum Stage {
     Bonds,
     /// Steps of the compression of the preset's sample (beams, contacts, clamped layers).
     Step,
+    /// A rebuild of the contact candidate list of the preset's sample with no pair bonded
+    /// (every pair within reach is a candidate: the worst case).
+    Contacts,
 }
 
 #[derive(Debug, Args)]
@@ -117,6 +120,45 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     config.preset.name(),
                     packing.len(),
                     args.steps
+                );
+            }
+        }
+        Stage::Contacts => {
+            let (packing, _) = sediment(&config, &mut Silent);
+            let skin = config.compression.skin_rmin * packing.r_min_m;
+            let mut secs = Vec::new();
+            let mut pairs = 0;
+            for _ in 0..repeat {
+                let mut list = crackle::contacts::ContactList::default();
+                let t = Instant::now();
+                list.rebuild(&packing.positions, &packing.radii, skin, |_, _| false);
+                secs.push(t.elapsed().as_secs_f64());
+                pairs = list.pairs.len();
+            }
+            secs.sort_by(f64::total_cmp);
+            let (best, median) = (secs[0], secs[secs.len() / 2]);
+            let particles = packing.len();
+            if args.json {
+                println!(
+                    "{}",
+                    serde_json::json!({
+                        "stage": "contacts",
+                        "preset": config.preset.name(),
+                        "particles": particles,
+                        "pairs": pairs,
+                        "threads": rayon::current_num_threads(),
+                        "repeat": repeat,
+                        "best_secs": best,
+                        "median_secs": median,
+                    })
+                );
+            } else {
+                println!(
+                    "contacts ({}): {particles} grains, {pairs} candidate pairs, {} threads; best {:.2} ms, median {:.2} ms",
+                    config.preset.name(),
+                    rayon::current_num_threads(),
+                    best * 1e3,
+                    median * 1e3
                 );
             }
         }
