@@ -308,6 +308,12 @@ pub struct BurstConfig {
     /// `D0/2` (speed `√(E/ρ_bulk)` with the measured modulus), and `tc_steps` is ignored.
     /// Dimensionless, default 0 (off).
     pub tc_crossing_fraction: f64,
+    /// Bursts per window of the windowed exponents. Default 200 (the paper's).
+    pub window: usize,
+    /// Width of the strain bins of the binned exponents. Default 0.0005 (the paper's).
+    pub strain_bin: f64,
+    /// Bursts in the moving average of the burst size. Default 50 (the paper's).
+    pub moving_average: usize,
 }
 
 impl Default for BurstConfig {
@@ -315,6 +321,9 @@ impl Default for BurstConfig {
         BurstConfig {
             tc_steps: 25.0,
             tc_crossing_fraction: 0.0,
+            window: 200,
+            strain_bin: 0.0005,
+            moving_average: 50,
         }
     }
 }
@@ -705,6 +714,29 @@ impl Config {
             true,
             "[0, 1000] (0 = use tc_steps)",
         )?;
+        if b.window < 10 {
+            return Err(ConfigError::Invalid {
+                param: "bursts.window".into(),
+                value: b.window.to_string(),
+                allowed: "≥ 10".into(),
+            });
+        }
+        range(
+            "bursts.strain_bin",
+            b.strain_bin,
+            0.0,
+            false,
+            1.0,
+            true,
+            "(0, 1]",
+        )?;
+        if b.moving_average == 0 {
+            return Err(ConfigError::Invalid {
+                param: "bursts.moving_average".into(),
+                value: "0".into(),
+                allowed: "≥ 1".into(),
+            });
+        }
         if self.threads > 1024 {
             return Err(ConfigError::Invalid {
                 param: "threads".into(),

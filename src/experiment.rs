@@ -6,6 +6,9 @@ use serde::Serialize;
 
 use crate::Config;
 use crate::analysis::bursts::{Burst, group_bursts};
+use crate::analysis::crackling::{
+    BurstRecord, CracklingStats, StatsParams, StatsSummary, crackling_stats,
+};
 use crate::analysis::curve::{CurveReading, read_curve};
 use crate::analysis::fragments::{Band, Fragments, damage_band, fragments};
 use crate::compression::{Compression, CompressionRecord, Observer, StopReason};
@@ -25,6 +28,8 @@ pub struct RunResult {
     pub fragments: Fragments,
     /// The damage band, if there are fragments outside the two residues.
     pub band: Option<Band>,
+    /// The crackling-noise statistics.
+    pub stats: CracklingStats,
     /// The numbers of `summary.json`.
     pub summary: Summary,
 }
@@ -112,6 +117,13 @@ pub struct Summary {
     pub second_fragment_mass_fraction: f64,
     /// Packing fraction of the sample in its cylinder.
     pub packing_fraction: f64,
+    /// Sample diameter `D0`, m.
+    pub diameter_m: f64,
+    /// Sample height, m.
+    pub height_m: f64,
+    /// The crackling-noise statistics (flattened into the top level).
+    #[serde(flatten)]
+    pub stats: StatsSummary,
 }
 
 /// Sets up the compression of `packing` (bonding it on its Delaunay edges).
@@ -187,6 +199,13 @@ pub fn analyze(
         .iter()
         .find(|p| p.stress_pa >= 2.0 / 3.0 * reading.peak_stress_pa)
         .map_or(u64::MAX, |p| p.step);
+    let records: Vec<BurstRecord> = bursts.iter().map(BurstRecord::from).collect();
+    let masses: Vec<f64> = frags.list.iter().map(|f| f.mass_kg).collect();
+    let stats = crackling_stats(
+        &records,
+        &masses,
+        &stats_params(config, e.net.len(), c.diameter_m),
+    );
     let frac = |n: usize, of: usize| {
         if of == 0 {
             f64::NAN
@@ -256,12 +275,41 @@ pub fn analyze(
         largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),
         second_fragment_mass_fraction: frags.list.get(1).map_or(0.0, |f| f.mass_fraction),
         packing_fraction,
+        diameter_m: c.diameter_m,
+        height_m: c.height_m,
+        stats: stats.summary(),
     };
     RunResult {
         record,
         bursts,
         fragments: frags,
         band,
+        stats,
         summary,
+    }
+}
+
+/// The statistics' settings of `config` for a sample with `beams` beams and diameter
+/// `diameter_m`.
+pub fn stats_params(config: &Config, beams: usize, diameter_m: f64) -> StatsParams {
+    StatsParams {
+        window: config.bursts.window,
+        strain_bin: config.bursts.strain_bin,
+        moving_average: config.bursts.moving_average,
+        beams,
+        diameter_m,
+    }
+}
+
+impl From<&Burst> for BurstRecord {
+    fn from(b: &Burst) -> Self {
+        BurstRecord {
+            size: b.size,
+            strain: b.strain,
+            energy_j: b.energy_j,
+            duration_s: b.duration_s,
+            waiting_time_s: b.waiting_time_s,
+            position: b.position,
+        }
     }
 }

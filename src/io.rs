@@ -398,6 +398,157 @@ pub fn write_run(
         &dir.join("fragments.csv"),
         fragments_csv(&run.fragments).as_bytes(),
     )?;
+    let records: Vec<crate::analysis::crackling::BurstRecord> =
+        run.bursts.iter().map(Into::into).collect();
+    write_stats(dir, &records, &run.stats)?;
     let json = serde_json::to_string_pretty(&run.summary).expect("summary serialises");
     write_atomic(&dir.join("summary.json"), format!("{json}\n").as_bytes())
+}
+
+/// Header of `windows.csv` and `strain_bins.csv`.
+pub const WINDOWS_HEADER: &str = "index,events,mean_strain,strain_lo,strain_hi,xi,xi_se,b_value,mean_size,mean_waiting_time_s,mean_distance_d0,d2,d2_se";
+/// Header of `burst_series.csv`.
+pub const BURST_SERIES_HEADER: &str = "id,strain,size,moving_average_size";
+
+/// `windows.csv` / `strain_bins.csv`.
+pub fn windows_csv(windows: &[crate::analysis::crackling::Window]) -> String {
+    let mut s = String::from(WINDOWS_HEADER);
+    s.push('\n');
+    for w in windows {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            w.index,
+            w.events,
+            num(w.mean_strain),
+            num(w.strain_lo),
+            num(w.strain_hi),
+            num(w.xi),
+            num(w.xi_se),
+            num(w.b_value),
+            num(w.mean_size),
+            num(w.mean_waiting_time_s),
+            num(w.mean_distance_d0),
+            num(w.d2),
+            num(w.d2_se)
+        ));
+    }
+    s
+}
+
+/// `burst_series.csv`: each burst's strain and size with the moving average of the size.
+pub fn burst_series_csv(
+    bursts: &[crate::analysis::crackling::BurstRecord],
+    stats: &crate::analysis::crackling::CracklingStats,
+) -> String {
+    let mut s = String::from(BURST_SERIES_HEADER);
+    s.push('\n');
+    for (i, (b, m)) in bursts.iter().zip(&stats.moving_average_size).enumerate() {
+        s.push_str(&format!("{i},{},{},{}\n", num(b.strain), b.size, num(*m)));
+    }
+    s
+}
+
+/// Writes the statistics' tables into `dir`.
+pub fn write_stats(
+    dir: &Path,
+    bursts: &[crate::analysis::crackling::BurstRecord],
+    stats: &crate::analysis::crackling::CracklingStats,
+) -> Result<()> {
+    write_atomic(
+        &dir.join("windows.csv"),
+        windows_csv(&stats.windows).as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("strain_bins.csv"),
+        windows_csv(&stats.strain_bins).as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("burst_series.csv"),
+        burst_series_csv(bursts, stats).as_bytes(),
+    )
+}
+
+/// Reads a CSV table with the given header into rows of fields, with errors naming the
+/// file, line and column.
+fn read_table(path: &Path, header: &str) -> Result<Vec<Vec<String>>> {
+    let text = fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
+    let mut lines = text.lines();
+    let found = lines.next().unwrap_or("");
+    if found.trim() != header {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            message: format!("line 1: expected the header `{header}`, found `{found}`"),
+        });
+    }
+    let columns = header.split(',').count();
+    lines
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            let fields: Vec<String> = l.split(',').map(|f| f.trim().to_string()).collect();
+            if fields.len() != columns {
+                return Err(Error::Format {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "line {}: expected {columns} fields, found {}",
+                        i + 2,
+                        fields.len()
+                    ),
+                });
+            }
+            Ok(fields)
+        })
+        .collect()
+}
+
+fn field<T: std::str::FromStr>(
+    path: &Path,
+    header: &str,
+    row: &[String],
+    line: usize,
+    column: &str,
+) -> Result<T> {
+    let k = header
+        .split(',')
+        .position(|c| c == column)
+        .expect("known column");
+    let v = &row[k];
+    if v.is_empty() {
+        // An empty field is NaN for floats; other types reject it below.
+        if let Ok(x) = "NaN".parse::<T>() {
+            return Ok(x);
+        }
+    }
+    v.parse::<T>().map_err(|_| Error::Format {
+        path: path.to_path_buf(),
+        message: format!("line {line}: column {column}: expected a number, found `{v}`"),
+    })
+}
+
+/// Reads `bursts.csv` back as the statistics' records.
+pub fn read_bursts(path: &Path) -> Result<Vec<crate::analysis::crackling::BurstRecord>> {
+    let rows = read_table(path, BURSTS_HEADER)?;
+    rows.iter()
+        .enumerate()
+        .map(|(i, r)| {
+            let f = |c: &str| field::<f64>(path, BURSTS_HEADER, r, i + 2, c);
+            Ok(crate::analysis::crackling::BurstRecord {
+                size: field::<usize>(path, BURSTS_HEADER, r, i + 2, "size")?,
+                strain: f("strain")?,
+                energy_j: f("energy_j")?,
+                duration_s: f("duration_s")?,
+                waiting_time_s: f("waiting_time_s")?,
+                position: [f("x")?, f("y")?, f("z")?],
+            })
+        })
+        .collect()
+}
+
+/// Reads the masses of `fragments.csv` (kg, in the file's order).
+pub fn read_fragment_masses(path: &Path) -> Result<Vec<f64>> {
+    let rows = read_table(path, FRAGMENTS_HEADER)?;
+    rows.iter()
+        .enumerate()
+        .map(|(i, r)| field::<f64>(path, FRAGMENTS_HEADER, r, i + 2, "mass_kg"))
+        .collect()
 }

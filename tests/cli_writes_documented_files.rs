@@ -285,5 +285,75 @@ fn run_writes_the_documented_files() {
     assert_eq!(summary["particles"].as_u64().unwrap() as usize, particles);
     let rrd = std::fs::metadata(out.join("run.rrd")).unwrap();
     assert!(rrd.len() > 1000, "run.rrd has {} bytes", rrd.len());
+    for key in [
+        "xi_all",
+        "xi_all_se",
+        "b_value_all",
+        "cutoff_size",
+        "cutoff_exponent",
+        "xi_windows",
+        "xi_strain_bins",
+        "nu_energy",
+        "tau_fragments",
+        "mu_fragments",
+        "m_star_fraction",
+        "d2_windows",
+    ] {
+        assert!(summary.get(key).is_some(), "summary.json lacks `{key}`");
+        assert!(
+            docs.contains(&format!("`{key}`")),
+            "docs/outputs.md lacks `{key}`"
+        );
+    }
+    // `crackle analyze` recomputes the same statistics from the tables alone.
+    let before = read("summary.json");
+    let status = crackle()
+        .args(["analyze", "--quiet"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let after: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
+    let before: serde_json::Value = serde_json::from_str(&before).unwrap();
+    for key in [
+        "xi_all",
+        "xi_windows",
+        "nu_energy",
+        "tau_fragments",
+        "d2_windows",
+        "peak_stress_pa",
+    ] {
+        assert_eq!(
+            before[key], after[key],
+            "`{key}` changed under crackle analyze"
+        );
+    }
+    for (name, header) in [
+        ("windows.csv", crackle::io::WINDOWS_HEADER),
+        ("strain_bins.csv", crackle::io::WINDOWS_HEADER),
+        ("burst_series.csv", crackle::io::BURST_SERIES_HEADER),
+    ] {
+        assert_eq!(read(name).lines().next(), Some(header), "{name}");
+        for column in header.split(',') {
+            assert!(
+                docs.contains(&format!("`{column}`")),
+                "docs/outputs.md lacks `{column}`"
+            );
+        }
+    }
+    // A directory without a run is bad input: exit 2, one line.
+    let missing = crackle()
+        .args(["analyze"])
+        .arg(dir.join("nothing"))
+        .output()
+        .unwrap();
+    assert_eq!(missing.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&missing.stderr)
+            .trim()
+            .lines()
+            .count(),
+        1
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -3,7 +3,9 @@
 //! band.
 
 pub mod bursts;
+pub mod crackling;
 pub mod curve;
 pub mod fragments;
 pub mod lsq;
 pub mod powerlaw;
+pub mod spatial;

@@ -442,7 +442,7 @@ pub fn fit(data: &[f64], domain: Domain, cutoff: Cutoff) -> Option<PowerLawFit> 
         .cloned()
         .filter(|x| x.is_finite() && *x >= lo && *x <= hi)
         .collect();
-    if inside.len() < 2 || !(hi > lo) {
+    if inside.len() < 2 || hi.is_nan() || lo.is_nan() || hi <= lo {
         return None;
     }
     inside.sort_by(f64::total_cmp);

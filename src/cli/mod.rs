@@ -1,6 +1,7 @@
 //! Command-line interface: clap commands, each resolving its settings once
 //! (command line > config file > preset > defaults) and calling the library.
 
+mod analyze;
 mod bench;
 mod export;
 mod progress;
@@ -28,6 +29,9 @@ enum Command {
     /// Compress a sample between clamped layers until it fails; writes the tables,
     /// summary.json and the recording into DIR.
     Run(run::RunArgs),
+    /// Recompute the crackling-noise statistics of a run from its tables (updates
+    /// summary.json, writes windows.csv, strain_bins.csv, burst_series.csv).
+    Analyze(analyze::AnalyzeArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
@@ -124,6 +128,7 @@ pub fn main() -> Result<()> {
     match cli.command {
         Command::Sample(args) => sample::run(args),
         Command::Run(args) => run::run(args),
+        Command::Analyze(args) => analyze::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {

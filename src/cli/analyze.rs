@@ -1,0 +1,81 @@
+//! `crackle analyze DIR`: the crackling-noise statistics from a run's tables alone
+//! (`bursts.csv`, `fragments.csv`, `summary.json`): updates the statistics' keys of
+//! `summary.json` and rewrites `windows.csv`, `strain_bins.csv` and `burst_series.csv`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use crackle::analysis::crackling::crackling_stats;
+use crackle::io::{read_bursts, read_fragment_masses, write_atomic, write_stats};
+
+use super::Common;
+
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    #[command(flatten)]
+    common: Common,
+    /// A directory written by `crackle run`.
+    #[arg(value_name = "DIR")]
+    dir: PathBuf,
+    /// No progress output.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn run(args: AnalyzeArgs) -> Result<()> {
+    let config = args.common.resolve()?;
+    let started = Instant::now();
+    let summary_path = args.dir.join("summary.json");
+    let text = std::fs::read_to_string(&summary_path).map_err(|e| crackle::Error::Io {
+        path: summary_path.clone(),
+        message: format!("cannot read: {e}"),
+    })?;
+    let mut summary: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| crackle::Error::Format {
+            path: summary_path.clone(),
+            message: format!("not valid JSON: {e}"),
+        })?;
+    let number = |key: &str| -> Result<f64> {
+        summary.get(key).and_then(|v| v.as_f64()).ok_or_else(|| {
+            crackle::Error::Format {
+                path: summary_path.clone(),
+                message: format!("key `{key}`: expected a number"),
+            }
+            .into()
+        })
+    };
+    let beams = number("beams")? as usize;
+    let diameter = number("diameter_m")?;
+    let bursts = read_bursts(&args.dir.join("bursts.csv"))?;
+    let masses = read_fragment_masses(&args.dir.join("fragments.csv"))?;
+    let params = crackle::experiment::stats_params(&config, beams, diameter);
+    let stats = crackling_stats(&bursts, &masses, &params);
+    write_stats(&args.dir, &bursts, &stats)?;
+    let fields = serde_json::to_value(stats.summary()).expect("statistics serialise");
+    if let (Some(map), serde_json::Value::Object(new)) = (summary.as_object_mut(), fields) {
+        for (k, v) in new {
+            map.insert(k, v);
+        }
+    }
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    write_atomic(&summary_path, format!("{json}\n").as_bytes())?;
+    if !args.quiet {
+        let s = stats.summary();
+        eprintln!(
+            "analyze: {} bursts, ξ = {:.3} ± {:.3} (b = {:.3}), Δ* = {:.0}, {} windows (cutoff {}), ν_E = {:.3}, τ = {:.3}; {:.2} s",
+            bursts.len(),
+            s.xi_all,
+            s.xi_all_se,
+            s.b_value_all,
+            s.cutoff_size,
+            s.xi_windows.len(),
+            s.window_cutoff,
+            s.nu_energy,
+            s.tau_fragments,
+            started.elapsed().as_secs_f64()
+        );
+    }
+    Ok(())
+}
