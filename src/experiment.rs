@@ -117,6 +117,8 @@ pub struct Summary {
     pub second_fragment_mass_fraction: f64,
     /// Packing fraction of the sample in its cylinder.
     pub packing_fraction: f64,
+    /// Rebuilds of the contact candidate list during the run.
+    pub contact_rebuilds: u64,
     /// Sample diameter `D0`, m.
     pub diameter_m: f64,
     /// Sample height, m.
@@ -275,6 +277,7 @@ pub fn analyze(
         largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),
         second_fragment_mass_fraction: frags.list.get(1).map_or(0.0, |f| f.mass_fraction),
         packing_fraction,
+        contact_rebuilds: e.contact_rebuilds(),
         diameter_m: c.diameter_m,
         height_m: c.height_m,
         stats: stats.summary(),

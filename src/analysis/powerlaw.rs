@@ -109,22 +109,45 @@ impl Nodes {
     }
 
     fn moments(&self, xi: f64, kappa: f64) -> Moments {
+        use rayon::prelude::*;
+        // Fixed chunks summed in order: the same bits for any number of threads.
+        const CHUNK: usize = 8192;
         let n = self.ln_x.len();
-        let max = (0..n)
-            .map(|k| self.log_weight(k, xi, kappa))
+        let chunks: Vec<usize> = (0..n.div_ceil(CHUNK)).collect();
+        let max = chunks
+            .par_iter()
+            .map(|&c| {
+                (c * CHUNK..((c + 1) * CHUNK).min(n))
+                    .map(|k| self.log_weight(k, xi, kappa))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect::<Vec<f64>>()
+            .into_iter()
             .fold(f64::NEG_INFINITY, f64::max);
-        let (mut s, mut s1, mut s2) = (0.0, 0.0, 0.0);
-        let (mut s11, mut s12, mut s22) = (0.0, 0.0, 0.0);
-        for k in 0..n {
-            let w = (self.log_weight(k, xi, kappa) - max).exp();
-            let (a, b) = (self.ln_x[k], self.t[k]);
-            s += w;
-            s1 += w * a;
-            s2 += w * b;
-            s11 += w * a * a;
-            s12 += w * a * b;
-            s22 += w * b * b;
+        let partial: Vec<[f64; 6]> = chunks
+            .par_iter()
+            .map(|&c| {
+                let mut acc = [0.0; 6];
+                for k in c * CHUNK..((c + 1) * CHUNK).min(n) {
+                    let w = (self.log_weight(k, xi, kappa) - max).exp();
+                    let (a, b) = (self.ln_x[k], self.t[k]);
+                    acc[0] += w;
+                    acc[1] += w * a;
+                    acc[2] += w * b;
+                    acc[3] += w * a * a;
+                    acc[4] += w * a * b;
+                    acc[5] += w * b * b;
+                }
+                acc
+            })
+            .collect();
+        let mut t = [0.0; 6];
+        for p in partial {
+            for (t, p) in t.iter_mut().zip(p) {
+                *t += p;
+            }
         }
+        let [s, s1, s2, s11, s12, s22] = t;
         let (m1, m2) = (s1 / s, s2 / s);
         Moments {
             log_z: max + s.ln(),
@@ -195,7 +218,13 @@ impl Problem {
 
     /// Per-event log-likelihood.
     fn ll(&self, xi: f64, kappa: f64) -> f64 {
-        -xi * self.d[0] - kappa * self.d[1] - self.nodes.moments(xi, kappa).log_z
+        self.eval(xi, kappa).0
+    }
+
+    /// Per-event log-likelihood and the model's moments.
+    fn eval(&self, xi: f64, kappa: f64) -> (f64, Moments) {
+        let m = self.nodes.moments(xi, kappa);
+        (-xi * self.d[0] - kappa * self.d[1] - m.log_z, m)
     }
 
     /// Maximises over ξ with κ fixed.
@@ -237,9 +266,8 @@ impl Problem {
 
     /// Maximises over (ξ, κ ≥ 0) by projected Newton with backtracking.
     fn fit_both(&self, mut xi: f64, mut kappa: f64) -> (f64, f64) {
-        let mut f = self.ll(xi, kappa);
+        let (mut f, mut m) = self.eval(xi, kappa);
         for _ in 0..300 {
-            let m = self.nodes.moments(xi, kappa);
             let g = [m.mean[0] - self.d[0], m.mean[1] - self.d[1]];
             if kappa == 0.0 && g[1] <= 0.0 {
                 // The likelihood pushes κ below its bound: optimise ξ alone there.
@@ -249,7 +277,7 @@ impl Problem {
                     return (x, 0.0);
                 }
                 xi = x;
-                f = self.ll(xi, kappa);
+                (f, m) = self.eval(xi, kappa);
                 continue;
             }
             let [v11, v12, v22] = m.cov;
@@ -263,13 +291,14 @@ impl Problem {
             let mut moved = false;
             for _ in 0..60 {
                 let (nx, nk) = (xi + t * dx, (kappa + t * dk).max(0.0));
-                let nf = self.ll(nx, nk);
+                let (nf, nm) = self.eval(nx, nk);
                 if nf >= f - 1e-14 * f.abs() {
                     moved = (nx - xi).abs() > 1e-11 * (1.0 + xi.abs())
                         || (nk - kappa).abs() > 1e-11 * (1.0 + kappa.abs());
                     xi = nx;
                     kappa = nk;
                     f = nf;
+                    m = nm;
                     break;
                 }
                 t *= 0.5;
@@ -333,7 +362,7 @@ impl Problem {
                 outer = xi + dir * step;
                 tries += 1;
             }
-            for _ in 0..60 {
+            for _ in 0..30 {
                 let mid = 0.5 * (inner + outer);
                 if drop(mid) < 0.0 {
                     inner = mid;

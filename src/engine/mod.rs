@@ -195,6 +195,8 @@ pub struct Engine {
     kernels: Vec<BeamKernel>,
     /// Per-grain buffers of the Gear step, kept between steps.
     scratch: GearScratch,
+    /// Rebuilds of the contact candidate list so far.
+    contact_rebuilds: u64,
     /// For grain i, `incidence[offsets[i]..offsets[i+1]]` lists its beams with the end it
     /// holds (`true` for end a), in beam order.
     offsets: Vec<usize>,
@@ -351,6 +353,7 @@ impl Engine {
                 .rebuild(pos, &self.bodies.radius, cp.skin, |a, b| {
                     bonded.contains(&(a, b))
                 });
+            self.contact_rebuilds += 1;
         }
         let radius = &self.bodies.radius;
         let dt = self.dt;
@@ -565,6 +568,7 @@ impl Engine {
             rot: Vec::new(),
             kernels: Vec::new(),
             scratch: GearScratch::default(),
+            contact_rebuilds: 0,
             offsets,
             incidence,
             started: false,
@@ -628,6 +632,11 @@ impl Engine {
     /// Number of contact candidate pairs (unbonded pairs within reach at the last build).
     pub fn contact_pairs(&self) -> usize {
         self.contact_list.pairs.len()
+    }
+
+    /// Rebuilds of the contact candidate list so far.
+    pub fn contact_rebuilds(&self) -> u64 {
+        self.contact_rebuilds
     }
 
     /// Kinetic energy, translational and rotational, J.
