@@ -5,14 +5,14 @@
 //! pair whose beam broke becomes a contact candidate.
 //!
 //! Candidates come from a Verlet list: all unbonded pairs closer than `R_i + R_j + skin`,
-//! found with a cell grid and rebuilt when some grain has moved half a skin since the last
+//! found with one cell grid per size class of grains (radii a factor 2 apart: with a radius
+//! ratio of 20 a one-level grid sized for the largest grain would scan hundreds of small
+//! grains per real pair) and rebuilt when some grain has moved half a skin since the last
 //! build. A tangential Cundall–Strack spring with a Coulomb cap (`μ F_n`) acts when
 //! `friction > 0`; its accumulated displacement is kept per pair, across rebuilds.
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
-
-use crate::sample::grid::Grid;
 
 /// Parameters of the damped Hertz contacts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -169,36 +169,29 @@ impl ContactList {
         bonded: impl Fn(u32, u32) -> bool + Sync,
     ) {
         let n = pos.len();
-        let r_max = radius.iter().cloned().fold(0.0, f64::max);
-        let mut lo = Vector3::repeat(f64::INFINITY);
-        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-        for p in pos {
-            lo = lo.inf(p);
-            hi = hi.sup(p);
-        }
-        let centre = (lo + hi) * 0.5;
-        let half = 0.5 * (hi.x - lo.x).max(hi.y - lo.y) + 1e-12;
-        let cell = 2.0 * r_max + skin;
-        let mut grid = Grid::new(half.max(cell), (hi.z - lo.z).max(cell), cell);
-        let local = |p: &Vector3<f64>| [p.x - centre.x, p.y - centre.y, p.z - lo.z];
-        for (i, p) in pos.iter().enumerate() {
-            grid.insert(i as u32, local(p));
-        }
+        let levels = Levels::build(pos, radius, skin);
         let mut pairs: Vec<(u32, u32)> = (0..n)
             .into_par_iter()
             .flat_map_iter(|i| {
                 let mut mine = Vec::new();
-                grid.for_each_near(local(&pos[i]), |j| {
-                    let (a, b) = (i as u32, j);
-                    if b > a {
-                        let reach = radius[i] + radius[b as usize] + skin;
-                        if (pos[i] - pos[b as usize]).norm_squared() < reach * reach
+                // A pair is found from its grain of the smaller class, in the other's grid
+                // (within one class, from the smaller index).
+                let own = levels.class_of[i];
+                for (l, level) in levels.levels.iter().enumerate().skip(own) {
+                    let reach = radius[i] + level.r_max + skin;
+                    level.for_each_within(&pos[i], reach, |j| {
+                        if l == own && j <= i as u32 {
+                            return;
+                        }
+                        let reach = radius[i] + radius[j as usize] + skin;
+                        let (a, b) = ((i as u32).min(j), (i as u32).max(j));
+                        if (pos[i] - pos[j as usize]).norm_squared() < reach * reach
                             && !bonded(a, b)
                         {
                             mine.push((a, b));
                         }
-                    }
-                });
+                    });
+                }
                 mine.sort_unstable();
                 mine
             })
@@ -219,5 +212,163 @@ impl ContactList {
         self.pairs = pairs;
         self.index(n);
         self.built_at = pos.to_vec();
+    }
+}
+
+/// One size class of grains in a cell grid whose cells are `2 r_max + skin` wide, stored as
+/// compressed rows (cell starts and grain ids, in grain order within a cell).
+#[derive(Debug, Clone)]
+struct Level {
+    r_max: f64,
+    cell: f64,
+    origin: Vector3<f64>,
+    dims: [usize; 3],
+    start: Vec<u32>,
+    ids: Vec<u32>,
+}
+
+impl Level {
+    fn coord(&self, p: &Vector3<f64>, k: usize) -> usize {
+        let c = ((p[k] - self.origin[k]) / self.cell).floor();
+        (c.max(0.0) as usize).min(self.dims[k] - 1)
+    }
+
+    fn build(members: &[u32], pos: &[Vector3<f64>], r_max: f64, skin: f64) -> Self {
+        let mut lo = Vector3::repeat(f64::INFINITY);
+        let mut hi = Vector3::repeat(f64::NEG_INFINITY);
+        for &i in members {
+            lo = lo.inf(&pos[i as usize]);
+            hi = hi.sup(&pos[i as usize]);
+        }
+        // Cells hold the level's largest pair reach, and are no finer than about one grain of
+        // the level per cell (a sparse level of small grains needs no fine grid).
+        let span = hi - lo;
+        let per_grain = (span.x.max(skin) * span.y.max(skin) * span.z.max(skin)
+            / members.len().max(1) as f64)
+            .cbrt();
+        let cell = (2.0 * r_max + skin).max(per_grain);
+        let dims = [0, 1, 2].map(|k| ((span[k] / cell).floor() as usize + 1).max(1));
+        let mut level = Level {
+            r_max,
+            cell,
+            origin: lo,
+            dims,
+            start: vec![0; dims[0] * dims[1] * dims[2] + 1],
+            ids: vec![0; members.len()],
+        };
+        let cell_of = |level: &Level, p: &Vector3<f64>| {
+            (level.coord(p, 2) * dims[1] + level.coord(p, 1)) * dims[0] + level.coord(p, 0)
+        };
+        for &i in members {
+            let c = cell_of(&level, &pos[i as usize]);
+            level.start[c + 1] += 1;
+        }
+        for c in 0..level.start.len() - 1 {
+            level.start[c + 1] += level.start[c];
+        }
+        let mut fill = level.start.clone();
+        for &i in members {
+            let c = cell_of(&level, &pos[i as usize]);
+            level.ids[fill[c] as usize] = i;
+            fill[c] += 1;
+        }
+        level
+    }
+
+    /// Calls `f` with every grain of the level in the cells that meet the cube of half-width
+    /// `reach` around `p` (a superset of the grains closer than `reach`), in a fixed order.
+    fn for_each_within(&self, p: &Vector3<f64>, reach: f64, mut f: impl FnMut(u32)) {
+        let lo = p - Vector3::repeat(reach);
+        let hi = p + Vector3::repeat(reach);
+        let (a, b) = (
+            [0, 1, 2].map(|k| self.coord(&lo, k)),
+            [0, 1, 2].map(|k| self.coord(&hi, k)),
+        );
+        for z in a[2]..=b[2] {
+            for y in a[1]..=b[1] {
+                let row = (z * self.dims[1] + y) * self.dims[0];
+                let (s, e) = (self.start[row + a[0]], self.start[row + b[0] + 1]);
+                for &id in &self.ids[s as usize..e as usize] {
+                    f(id);
+                }
+            }
+        }
+    }
+}
+
+/// The grains sorted into size classes a factor 2 apart in radius, one grid each: a small
+/// grain looks for small partners in a fine grid and for large ones in a coarse grid that
+/// holds only the large grains, instead of scanning cells sized for the largest grain. With a
+/// radius ratio of 20 that is five classes.
+#[derive(Debug, Clone)]
+struct Levels {
+    levels: Vec<Level>,
+    /// Index in `levels` of each grain's class.
+    class_of: Vec<usize>,
+}
+
+impl Levels {
+    fn build(pos: &[Vector3<f64>], radius: &[f64], skin: f64) -> Self {
+        let r_min = radius.iter().cloned().fold(f64::INFINITY, f64::min);
+        let class = |r: f64| ((r / r_min).log2().floor().max(0.0) as usize).min(15);
+        let mut members: Vec<Vec<u32>> = vec![Vec::new(); 16];
+        for (i, &r) in radius.iter().enumerate() {
+            members[class(r)].push(i as u32);
+        }
+        let mut class_of = vec![0; radius.len()];
+        let mut levels = Vec::new();
+        for m in members.iter().filter(|m| !m.is_empty()) {
+            for &i in m {
+                class_of[i as usize] = levels.len();
+            }
+            let r_max = m.iter().map(|&i| radius[i as usize]).fold(0.0, f64::max);
+            levels.push(Level::build(m, pos, r_max, skin));
+        }
+        Levels { levels, class_of }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_size_class_grids_find_exactly_the_pairs_in_reach() {
+        // 3 000 grains with radii 1–20 scattered in a box: every pair closer than
+        // R_i + R_j + skin and not "bonded" (here: i + j divisible by 7), and no other.
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(5);
+        let n = 3000;
+        let pos: Vec<Vector3<f64>> = (0..n)
+            .map(|_| {
+                Vector3::new(
+                    rng.random::<f64>(),
+                    rng.random::<f64>(),
+                    2.0 * rng.random::<f64>(),
+                ) * 200.0
+            })
+            .collect();
+        let radius: Vec<f64> = (0..n).map(|_| 20f64.powf(rng.random::<f64>())).collect();
+        let skin = 0.5;
+        let bonded = |a: u32, b: u32| (a + b) % 7 == 0;
+        let mut list = ContactList::default();
+        list.rebuild(&pos, &radius, skin, bonded);
+        let mut expect = Vec::new();
+        for i in 0..n {
+            for j in i + 1..n {
+                let reach = radius[i] + radius[j] + skin;
+                if (pos[i] - pos[j]).norm_squared() < reach * reach && !bonded(i as u32, j as u32) {
+                    expect.push((i as u32, j as u32));
+                }
+            }
+        }
+        assert!(
+            expect.len() > 1000,
+            "{} pairs: the test needs more",
+            expect.len()
+        );
+        assert_eq!(list.pairs, expect);
+        // Incidence lists every pair once from each side.
+        assert_eq!(list.incidence.len(), 2 * expect.len());
     }
 }
