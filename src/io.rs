@@ -407,6 +407,8 @@ pub fn write_run(
 
 /// Header of `windows.csv` and `strain_bins.csv`.
 pub const WINDOWS_HEADER: &str = "index,events,mean_strain,strain_lo,strain_hi,xi,xi_se,b_value,mean_size,mean_waiting_time_s,mean_distance_d0,d2,d2_se";
+/// Header of `correlation.csv`.
+pub const CORRELATION_HEADER: &str = "window,mean_strain,r_m,c";
 /// Header of `burst_series.csv`.
 pub const BURST_SERIES_HEADER: &str = "id,strain,size,moving_average_size";
 
@@ -462,6 +464,20 @@ pub fn write_stats(
         &dir.join("strain_bins.csv"),
         windows_csv(&stats.strain_bins).as_bytes(),
     )?;
+    let mut c = String::from(CORRELATION_HEADER);
+    c.push('\n');
+    for (w, values) in stats.windows.iter().zip(&stats.correlation) {
+        for (r, v) in stats.correlation_radii.iter().zip(values) {
+            c.push_str(&format!(
+                "{},{},{},{}\n",
+                w.index,
+                num(w.mean_strain),
+                num(*r),
+                num(*v)
+            ));
+        }
+    }
+    write_atomic(&dir.join("correlation.csv"), c.as_bytes())?;
     write_atomic(
         &dir.join("burst_series.csv"),
         burst_series_csv(bursts, stats).as_bytes(),

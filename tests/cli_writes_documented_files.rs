@@ -332,6 +332,7 @@ fn run_writes_the_documented_files() {
         ("windows.csv", crackle::io::WINDOWS_HEADER),
         ("strain_bins.csv", crackle::io::WINDOWS_HEADER),
         ("burst_series.csv", crackle::io::BURST_SERIES_HEADER),
+        ("correlation.csv", crackle::io::CORRELATION_HEADER),
     ] {
         assert_eq!(read(name).lines().next(), Some(header), "{name}");
         for column in header.split(',') {

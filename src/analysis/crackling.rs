@@ -120,6 +120,10 @@ pub struct CracklingStats {
     pub fragments: Option<PowerLawFit>,
     /// `m*/m0`.
     pub m_star_fraction: f64,
+    /// Radii of the correlation integrals, m: `D0 · 10^{−3 + k/8}`, `k = 0..=27`.
+    pub correlation_radii: Vec<f64>,
+    /// `C(r)` at those radii for each window of consecutive bursts.
+    pub correlation: Vec<Vec<f64>>,
 }
 
 /// Range of the cutoff's stretching exponent `c`. Below ≈ 0.5 the stretched exponential
@@ -317,6 +321,17 @@ pub fn crackling_stats(
         None
     };
     let m_star_fraction = fragments.map_or(f64::NAN, |f| f.cutoff / total);
+    let correlation_radii: Vec<f64> = (0..=27)
+        .map(|k| p.diameter_m * 10f64.powf(-3.0 + k as f64 / 8.0))
+        .collect();
+    let correlation = bursts
+        .chunks(p.window.max(1))
+        .filter(|g| g.len() == p.window.max(1))
+        .map(|g| {
+            let pos: Vec<Vector3<f64>> = g.iter().map(|b| Vector3::from(b.position)).collect();
+            super::spatial::correlation_integral(&pos, &correlation_radii)
+        })
+        .collect();
     CracklingStats {
         all,
         all_pure,
@@ -332,6 +347,8 @@ pub fn crackling_stats(
         moving_average_size,
         fragments,
         m_star_fraction,
+        correlation_radii,
+        correlation,
     }
 }
 

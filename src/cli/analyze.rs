@@ -1,6 +1,7 @@
 //! `crackle analyze DIR`: the crackling-noise statistics from a run's tables alone
 //! (`bursts.csv`, `fragments.csv`, `summary.json`): updates the statistics' keys of
-//! `summary.json` and rewrites `windows.csv`, `strain_bins.csv` and `burst_series.csv`.
+//! `summary.json` and rewrites `windows.csv`, `strain_bins.csv`, `correlation.csv` and
+//! `burst_series.csv`.
 
 use std::path::PathBuf;
 use std::time::Instant;
