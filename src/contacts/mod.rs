@@ -350,7 +350,7 @@ mod tests {
             .collect();
         let radius: Vec<f64> = (0..n).map(|_| 20f64.powf(rng.random::<f64>())).collect();
         let skin = 0.5;
-        let bonded = |a: u32, b: u32| (a + b) % 7 == 0;
+        let bonded = |a: u32, b: u32| (a + b).is_multiple_of(7);
         let mut list = ContactList::default();
         list.rebuild(&pos, &radius, skin, bonded);
         let mut expect = Vec::new();
