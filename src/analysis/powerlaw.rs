@@ -353,21 +353,42 @@ impl Problem {
             } else {
                 0.1
             };
-            let mut inner = xi;
+            // Bracket: drop < 0 inside, ≥ 0 outside.
+            let (mut inner, mut f_in) = (xi, drop(xi));
             let mut outer = xi + dir * step;
+            let mut f_out = drop(outer);
             let mut tries = 0;
-            while drop(outer) < 0.0 && tries < 40 {
-                inner = outer;
+            while f_out < 0.0 && tries < 40 {
+                (inner, f_in) = (outer, f_out);
                 step *= 2.0;
                 outer = xi + dir * step;
+                f_out = drop(outer);
                 tries += 1;
             }
-            for _ in 0..30 {
-                let mid = 0.5 * (inner + outer);
-                if drop(mid) < 0.0 {
-                    inner = mid;
+            // Regula falsi with the Illinois rule: the profile is nearly quadratic, so a few
+            // evaluations reach the root to 1e-9 of the exponent.
+            let mut last_side = 0;
+            for _ in 0..60 {
+                let x = outer - f_out * (outer - inner) / (f_out - f_in);
+                if !x.is_finite() || (outer - inner).abs() < 1e-9 * (1.0 + xi.abs()) {
+                    break;
+                }
+                let f = drop(x);
+                if f.abs() < 1e-9 {
+                    return x;
+                }
+                if f < 0.0 {
+                    (inner, f_in) = (x, f);
+                    if last_side == -1 {
+                        f_out *= 0.5;
+                    }
+                    last_side = -1;
                 } else {
-                    outer = mid;
+                    (outer, f_out) = (x, f);
+                    if last_side == 1 {
+                        f_in *= 0.5;
+                    }
+                    last_side = 1;
                 }
             }
             0.5 * (inner + outer)
