@@ -576,9 +576,9 @@ impl Config {
             c.layer_thickness_rmax,
             0.0,
             false,
-            0.25 * s.height_rmin / s.radius_ratio,
+            100.0,
             true,
-            "(0, H0/(4 R_max)]",
+            "(0, 100] (a run also needs free grains between the layers)",
         )?;
         range(
             "compression.dt_fraction",

@@ -121,6 +121,26 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
         "--preset",
         &out,
     );
+    // Clamped layers that leave no grain free to compress.
+    let thick = dir.join("thick.toml");
+    std::fs::write(
+        &thick,
+        "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
+         diameter_rmin = 40.0\nheight_rmin = 92.0\n[compression]\nlayer_thickness_rmax = 20.0\n",
+    )
+    .unwrap();
+    assert_bad_input(
+        &[
+            "run",
+            "--quiet",
+            "--config",
+            thick.to_str().unwrap(),
+            "--out",
+            out_s,
+        ],
+        "layer_thickness_rmax",
+        &out,
+    );
     // A file where the output directory should be.
     let blocker = dir.join("blocker");
     std::fs::write(&blocker, "").unwrap();

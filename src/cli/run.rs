@@ -37,6 +37,7 @@ pub struct RunArgs {
 
 pub fn run(args: RunArgs) -> Result<()> {
     let config = args.common.resolve()?;
+    let existed = args.out.exists();
     prepare_out_dir(&args.out)?;
     let started = Instant::now();
     let mut reporter = Reporter::new(args.quiet);
@@ -44,7 +45,16 @@ pub fn run(args: RunArgs) -> Result<()> {
         Some(dir) => read_packing(dir)?,
         None => sediment(&config, &mut reporter).0,
     };
-    let compression = crackle::experiment::prepare(&packing, &config)?;
+    let compression = match crackle::experiment::prepare(&packing, &config) {
+        Ok(c) => c,
+        Err(e) => {
+            // Bad input leaves nothing behind: not even the directory made for it.
+            if !existed {
+                let _ = std::fs::remove_dir(&args.out);
+            }
+            return Err(e.into());
+        }
+    };
     if !args.quiet {
         eprintln!(
             "run: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
