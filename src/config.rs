@@ -246,6 +246,10 @@ pub struct CompressionConfig {
     /// velocity of the two ends, dimensionless. Default 0 (see docs/reproduction.md: damped
     /// networks harden instead of failing).
     pub beam_damping_ratio: f64,
+    /// Whether those dashpots also act on the relative angular velocity of the ends (`true`)
+    /// or on the elongation rate only (`false`, the paper's "added to the axial force").
+    /// Default true.
+    pub beam_damping_rotation: bool,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
     /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
     pub contact_damping_dt: f64,
@@ -283,6 +287,7 @@ impl Default for CompressionConfig {
             dt_fraction: 0.1,
             ramp_transits: 1.0,
             beam_damping_ratio: 0.0,
+            beam_damping_rotation: true,
             contact_damping_dt: 2.0,
             tangential_ratio: 2.0 / 7.0,
             skin_rmin: 0.5,

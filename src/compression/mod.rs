@@ -218,6 +218,7 @@ impl Compression {
         let params = EngineParams {
             dt_fraction: c.dt_fraction,
             beam_damping_ratio: c.beam_damping_ratio,
+            beam_damping_rotation: c.beam_damping_rotation,
             contacts: Some(contacts),
             ..Default::default()
         };

@@ -142,6 +142,9 @@ pub struct EngineParams {
     pub dt_fraction: f64,
     /// Damping ratio of the beam dashpots (axial and relative rotation). Default 0.
     pub beam_damping_ratio: f64,
+    /// Whether the beam dashpots act on the relative rotation of the ends too (else on the
+    /// elongation rate only, as the paper's "added to the axial force"). Default true.
+    pub beam_damping_rotation: bool,
     /// Breaking thresholds. Default `ε_th = 0.003`, `Θ_th = 2°`.
     pub thresholds: BreakThresholds,
     /// Whether beams break at all. Default true.
@@ -157,6 +160,7 @@ impl Default for EngineParams {
         EngineParams {
             dt_fraction: 0.1,
             beam_damping_ratio: 0.0,
+            beam_damping_rotation: true,
             thresholds: BreakThresholds::default(),
             breaking: true,
             contacts: None,
@@ -323,7 +327,11 @@ fn beam_loads(
                 // Dashpots on the elongation rate and on the relative angular velocity.
                 let [c_axial, c_spin] = dashpot[k];
                 let axial = d.axis * (c_axial * (vel[j] - vel[i]).dot(&d.axis));
-                let spin = (w[j] - w[i]) * c_spin;
+                let spin = if params.beam_damping_rotation {
+                    (w[j] - w[i]) * c_spin
+                } else {
+                    Vector3::zeros()
+                };
                 load.force_a += axial;
                 load.force_b -= axial;
                 load.moment_a += spin;
