@@ -97,7 +97,7 @@ fn exponents_under_a_cutoff_are_recovered() {
     // Δ* = 200 with c = 1, and Δ* = 50 with c = 0.5, the cutoff held at its true value (as in
     // the 200-event windows).
     for (lambda, c) in [(1.0 / 200.0, 1.0), ((1.0f64 / 50.0).sqrt(), 0.5)] {
-        for xi in [1.6, 2.2] {
+        for xi in [1.6, 2.2, 3.0, 4.3] {
             for n in [200, 20_000] {
                 let s = repeat(xi, lambda, c, n, 60, Cutoff::Fixed { lambda, c });
                 assert!(
