@@ -256,7 +256,8 @@ pub struct CompressionConfig {
     /// Tangential (Cundall–Strack) stiffness as a fraction of the Hertz tangent stiffness
     /// `1.5 k_p √ξ`, dimensionless. Default 2/7.
     pub tangential_ratio: f64,
-    /// Verlet skin of the contact candidates in units of `R_min`. Default 0.5.
+    /// Verlet skin of the contact candidates in units of `R_min`. Default 2 (fewer rebuilds
+    /// after the peak, when grains fly; the forces do not depend on it).
     pub skin_rmin: f64,
     /// Stop rule: once the stress has peaked, the run ends when `σ` falls to this fraction of
     /// the peak stress `σ_c` ("the force on the top layer drops to zero"). Default 0.02.
@@ -290,7 +291,7 @@ impl Default for CompressionConfig {
             beam_damping_rotation: true,
             contact_damping_dt: 2.0,
             tangential_ratio: 2.0 / 7.0,
-            skin_rmin: 0.5,
+            skin_rmin: 2.0,
             stop_stress_fraction: 0.02,
             post_peak_strain: 0.005,
             max_strain: 0.03,

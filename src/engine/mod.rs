@@ -188,7 +188,7 @@ pub struct Engine {
     pub force: Vec<Vector3<f64>>,
     /// Moment each grain felt in the last step, N·m.
     pub moment: Vec<Vector3<f64>>,
-    loads: Vec<Option<BeamLoad>>,
+    loads: Vec<EndLoads>,
     criteria: Vec<Option<(f64, Dominant)>>,
     /// Dashpot coefficients of each beam (see [`dashpots`]), for `dashpot_ratio`.
     dashpot: Vec<[f64; 2]>,
@@ -250,6 +250,28 @@ fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
 /// tangential history.
 type ContactResult = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
 
+/// What the gather needs of a beam's load: the force on end a (end b feels exactly its
+/// negative: the element's forces are `±(shear + axial)` and the dashpots' `±axial`, and
+/// negation is exact in floating point) and the two ends' moments. Zero for a broken beam.
+/// 72 bytes instead of the 104 of an `Option<BeamLoad>`: the step is memory-bound.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+struct EndLoads {
+    force_a: Vector3<f64>,
+    moment_a: Vector3<f64>,
+    moment_b: Vector3<f64>,
+}
+
+impl From<BeamLoad> for EndLoads {
+    fn from(l: BeamLoad) -> Self {
+        debug_assert_eq!(l.force_b, -l.force_a);
+        EndLoads {
+            force_a: l.force_a,
+            moment_a: l.moment_a,
+            moment_b: l.moment_b,
+        }
+    }
+}
+
 /// Dashpot coefficients of each beam for the damping ratio `zeta`: on the elongation rate
 /// (`2ζ√(k m_red)`, N·s/m) and on the relative angular velocity (`2ζ√((EI/l0) I_red)`,
 /// N·m·s), with the reduced mass and moment of inertia of the two grains.
@@ -283,7 +305,7 @@ fn beam_loads(
     vel: &[Vector3<f64>],
     w: &[Vector3<f64>],
     rot: &mut Vec<Matrix3<f64>>,
-    loads: &mut [Option<BeamLoad>],
+    loads: &mut [EndLoads],
     criteria: &mut [Option<(f64, Dominant)>],
 ) {
     // Each grain's orientation as a matrix once, not once per beam end.
@@ -300,7 +322,7 @@ fn beam_loads(
         .with_min_len(256)
         .for_each(|(k, (load_out, crit_out))| {
             if !net.intact[k] {
-                *load_out = None;
+                *load_out = EndLoads::default();
                 *crit_out = None;
                 return;
             }
@@ -338,7 +360,7 @@ fn beam_loads(
                 load.moment_b -= spin;
             }
             *crit_out = criterion;
-            *load_out = Some(load);
+            *load_out = EndLoads::from(load);
         });
 }
 
@@ -435,14 +457,13 @@ impl Engine {
                 let mut f = external[i];
                 let mut m = Vector3::zeros();
                 for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
-                    if let Some(load) = &loads[k as usize] {
-                        if is_a {
-                            f += load.force_a;
-                            m += load.moment_a;
-                        } else {
-                            f += load.force_b;
-                            m += load.moment_b;
-                        }
+                    let load = &loads[k as usize];
+                    if is_a {
+                        f += load.force_a;
+                        m += load.moment_a;
+                    } else {
+                        f -= load.force_a;
+                        m += load.moment_b;
                     }
                 }
                 if with_contacts {
@@ -569,7 +590,7 @@ impl Engine {
             external_force: vec![Vector3::zeros(); n],
             force: vec![Vector3::zeros(); n],
             moment: vec![Vector3::zeros(); n],
-            loads: vec![None; beams],
+            loads: vec![EndLoads::default(); beams],
             criteria: vec![None; beams],
             dashpot: Vec::new(),
             dashpot_ratio: 0.0,
@@ -754,7 +775,7 @@ impl Engine {
                     energy_j: stored_energy(s, &d),
                 });
                 self.net.intact[k] = false;
-                self.loads[k] = None;
+                self.loads[k] = EndLoads::default();
                 // The pair becomes a contact candidate from this step on.
                 let pair = (self.net.a[k], self.net.b[k]);
                 self.bonded.remove(&pair);
