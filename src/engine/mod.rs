@@ -17,8 +17,8 @@
 //!
 //! [`Integrator::Verlet`] replaces 1 and 5 by the half kicks and the drift of velocity Verlet.
 //!
-//! Contacts between unbonded grains (see [`crate::contacts`]) join the gather; the loading of
-//! the compression test comes later.
+//! Contacts between unbonded grains (see [`crate::contacts`]) join the gather; grains marked
+//! `fixed` move as prescribed (the clamped layers of [`crate::compression`]).
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
@@ -201,6 +201,8 @@ pub struct Engine {
     scratch: GearScratch,
     /// Rebuilds of the contact candidate list so far.
     contact_rebuilds: u64,
+    /// Scratch for the contacts' updated tangential histories.
+    contact_history_scratch: Vec<Vector3<f64>>,
     /// For grain i, `incidence[offsets[i]..offsets[i+1]]` lists its beams with the end it
     /// holds (`true` for end a), in beam order.
     offsets: Vec<usize>,
@@ -385,46 +387,63 @@ impl Engine {
                 });
             self.contact_rebuilds += 1;
         }
+        // Written in place into buffers kept between steps.
+        let pairs = self.contact_list.pairs.len();
+        let zero = Vector3::zeros();
+        let mut force = std::mem::take(&mut self.contact_force);
+        let mut moment = std::mem::take(&mut self.contact_moment);
+        let mut history_out = std::mem::take(&mut self.contact_history_scratch);
+        force.resize(pairs, zero);
+        moment.resize(pairs, (zero, zero));
+        history_out.resize(pairs, zero);
         let radius = &self.bodies.radius;
         let dt = self.dt;
         let cl = &self.contact_list;
-        let results: Vec<ContactResult> = cl
-            .pairs
-            .par_iter()
-            .zip(&cl.history)
-            .map(|(&(i, j), &history)| {
-                let zero = Vector3::zeros();
-                let (i, j) = (i as usize, j as usize);
-                let d = pos[i] - pos[j];
-                let dist = d.norm();
-                let xi = radius[i] + radius[j] - dist;
-                if xi <= 0.0 {
-                    return (zero, zero, zero, zero);
-                }
-                let n = d / dist;
-                let xi_dot = -(vel[i] - vel[j]).dot(&n);
-                let k = hertz_stiffness(cp.youngs, cp.poisson, radius[i], radius[j]);
-                let f_n = hertz_normal(k, cp.damping, xi, xi_dot);
-                if cp.friction <= 0.0 {
-                    return (n * f_n, zero, zero, zero);
-                }
-                // Velocities of the two grains' material at the contact point.
-                let v_rel = (vel[i] + w[i].cross(&(-n * radius[i])))
-                    - (vel[j] + w[j].cross(&(n * radius[j])));
-                let v_t = v_rel - n * n.dot(&v_rel);
-                let k_t = cp.tangential_ratio * 1.5 * k * xi.sqrt();
-                let mut h = history;
-                let f_t = cundall_strack(&mut h, &n, &v_t, dt, k_t, cp.friction, f_n);
-                let m_i = (-n * radius[i]).cross(&f_t);
-                let m_j = (n * radius[j]).cross(&(-f_t));
-                (n * f_n + f_t, m_i, m_j, h)
-            })
-            .collect();
-        self.contact_force = results.iter().map(|r| r.0).collect();
-        self.contact_moment = results.iter().map(|r| (r.1, r.2)).collect();
+        let contact = |&(i, j): &(u32, u32), &history: &Vector3<f64>| -> ContactResult {
+            let zero = Vector3::zeros();
+            let (i, j) = (i as usize, j as usize);
+            let d = pos[i] - pos[j];
+            let dist = d.norm();
+            let xi = radius[i] + radius[j] - dist;
+            if xi <= 0.0 {
+                return (zero, zero, zero, zero);
+            }
+            let n = d / dist;
+            let xi_dot = -(vel[i] - vel[j]).dot(&n);
+            let k = hertz_stiffness(cp.youngs, cp.poisson, radius[i], radius[j]);
+            let f_n = hertz_normal(k, cp.damping, xi, xi_dot);
+            if cp.friction <= 0.0 {
+                return (n * f_n, zero, zero, zero);
+            }
+            // Velocities of the two grains' material at the contact point.
+            let v_rel =
+                (vel[i] + w[i].cross(&(-n * radius[i]))) - (vel[j] + w[j].cross(&(n * radius[j])));
+            let v_t = v_rel - n * n.dot(&v_rel);
+            let k_t = cp.tangential_ratio * 1.5 * k * xi.sqrt();
+            let mut h = history;
+            let f_t = cundall_strack(&mut h, &n, &v_t, dt, k_t, cp.friction, f_n);
+            let m_i = (-n * radius[i]).cross(&f_t);
+            let m_j = (n * radius[j]).cross(&(-f_t));
+            (n * f_n + f_t, m_i, m_j, h)
+        };
+        force
+            .par_iter_mut()
+            .zip(moment.par_iter_mut())
+            .zip(history_out.par_iter_mut())
+            .zip(cl.pairs.par_iter().zip(cl.history.par_iter()))
+            .with_min_len(256)
+            .for_each(|(((f, m), h), (pair, history))| {
+                let (fc, m_i, m_j, h_new) = contact(pair, history);
+                *f = fc;
+                *m = (m_i, m_j);
+                *h = h_new;
+            });
+        self.contact_force = force;
+        self.contact_moment = moment;
         if commit {
-            self.contact_list.history = results.iter().map(|r| r.3).collect();
+            std::mem::swap(&mut self.contact_list.history, &mut history_out);
         }
+        self.contact_history_scratch = history_out;
     }
 
     /// Each grain's force and moment from its beams' current loads, its contacts and the
@@ -598,6 +617,7 @@ impl Engine {
             kernels: Vec::new(),
             scratch: GearScratch::default(),
             contact_rebuilds: 0,
+            contact_history_scratch: Vec::new(),
             offsets,
             incidence,
             started: false,
