@@ -3,7 +3,8 @@
 //! (a network of Delaunay beams is softer than its cement, never stiffer than ~1.2 E_b),
 //! beams break, bursts are maximal runs of breaks closer than `t_c`, the break log and the
 //! burst table agree (sizes sum to the broken-beam count, energies add up), fragments
-//! partition the grains, and 1 and 2 threads give the same bits.
+//! partition the grains, the closed-form strain of the ramped loading is where the top layer
+//! is, and 1 and 2 threads give the same bits.
 
 use crackle::analysis::lsq::fit_line;
 use crackle::compression::NoObserver;
@@ -44,6 +45,15 @@ fn run(threads: usize) -> RunResult {
         let packing = tiny_packing();
         let mut c = prepare(packing, &config).unwrap();
         let record = c.run(&mut crackle::progress::Silent, &mut NoObserver);
+        // The strain of the ramp-then-constant loading, in closed form, is where the top
+        // layer actually is.
+        assert!(c.ramp_steps > 0 && c.step_count() > c.ramp_steps);
+        assert!(
+            (c.measured_strain() - c.strain()).abs() < 1e-9 * c.strain(),
+            "measured {} against {}",
+            c.measured_strain(),
+            c.strain()
+        );
         analyze(&c, record, packing, &config, 0.0)
     })
 }
