@@ -12,7 +12,7 @@
 
 use std::path::PathBuf;
 
-use crackle::experiment::{analyze, prepare};
+use crackle::experiment::{prepare, run};
 use crackle::io::write_run;
 use crackle::progress::Silent;
 use crackle::sample::sediment;
@@ -44,14 +44,12 @@ fn main() -> anyhow::Result<()> {
         config.bursts.tc_steps,
         config.compression.max_strain,
     )?;
-    let started = std::time::Instant::now();
-    let record = compression.run(&mut Silent, &mut telemetry);
-    let result = analyze(
-        &compression,
-        record,
+    let result = run(
+        &mut compression,
         &packing,
         &config,
-        started.elapsed().as_secs_f64(),
+        &mut Silent,
+        &mut telemetry,
     );
     write_run(&out, &result, &compression)?;
     telemetry.finish(&compression, &result)?;

@@ -135,7 +135,7 @@ pub fn prepare(packing: &Packing, config: &Config) -> Result<Compression, Error>
 
 /// Runs the compression and analyses it.
 pub fn run(
-    mut compression: Compression,
+    compression: &mut Compression,
     packing: &Packing,
     config: &Config,
     progress: &mut dyn Progress,
@@ -144,7 +144,7 @@ pub fn run(
     let started = std::time::Instant::now();
     let record = compression.run(progress, observer);
     analyze(
-        &compression,
+        compression,
         record,
         packing,
         config,

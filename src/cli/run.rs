@@ -65,7 +65,6 @@ pub fn run(args: RunArgs) -> Result<()> {
         );
     }
     let mut c = compression;
-    let t = Instant::now();
     let mut telemetry = if args.no_recording {
         None
     } else {
@@ -84,12 +83,11 @@ pub fn run(args: RunArgs) -> Result<()> {
             config.compression.max_strain,
         )?)
     };
-    let record = match telemetry.as_mut() {
-        Some(t) => c.run(&mut reporter, t),
-        None => c.run(&mut reporter, &mut NoObserver),
+    let observer: &mut dyn crackle::compression::Observer = match telemetry.as_mut() {
+        Some(t) => t,
+        None => &mut NoObserver,
     };
-    let result =
-        crackle::experiment::analyze(&c, record, &packing, &config, t.elapsed().as_secs_f64());
+    let result = crackle::experiment::run(&mut c, &packing, &config, &mut reporter, observer);
     write_run(&args.out, &result, &c)?;
     if let Some(t) = &telemetry {
         t.finish(&c, &result)?;
