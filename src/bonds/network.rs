@@ -40,6 +40,19 @@ impl BeamNetwork {
         Ok(Self::from_edges(positions, radii, &edges, youngs, poisson))
     }
 
+    /// Bonds a packing with the cement of `material` (`E_b`, `ν_b`) on its Delaunay edges.
+    pub fn for_packing(
+        packing: &crate::sample::Packing,
+        material: &crate::config::MaterialConfig,
+    ) -> Result<Self, DelaunayError> {
+        Self::delaunay(
+            &packing.positions,
+            &packing.radii,
+            material.beam_youngs_modulus_pa,
+            material.beam_poisson,
+        )
+    }
+
     /// Bonds the given pairs `(i, j)`, `i < j` (for tests and hand-made networks).
     pub fn from_edges(
         positions: &[Vector3<f64>],

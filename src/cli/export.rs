@@ -49,12 +49,7 @@ pub fn run(args: ExportArgs) -> Result<()> {
         None => sediment(&config, &mut Reporter::new(args.quiet)).0,
     };
     let m = &config.material;
-    let net = BeamNetwork::delaunay(
-        &packing.positions,
-        &packing.radii,
-        m.beam_youngs_modulus_pa,
-        m.beam_poisson,
-    )?;
+    let net = BeamNetwork::for_packing(&packing, m)?;
     if let Some(path) = &args.lammps {
         write_atomic(
             path,

@@ -145,13 +145,7 @@ pub struct Compression {
 impl Compression {
     /// Bonds `packing` on its Delaunay edges and sets up the loading of `config`.
     pub fn new(packing: &Packing, config: &Config) -> Result<Self, Error> {
-        let m = &config.material;
-        let net = BeamNetwork::delaunay(
-            &packing.positions,
-            &packing.radii,
-            m.beam_youngs_modulus_pa,
-            m.beam_poisson,
-        )?;
+        let net = BeamNetwork::for_packing(packing, &config.material)?;
         Self::with_network(packing, net, config)
     }
 
