@@ -251,7 +251,8 @@ fn run_writes_the_documented_files() {
     ];
     let docs =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/outputs.md")).unwrap();
-    for (name, header) in headers {
+    // A table has its documented header, and docs/outputs.md names every column.
+    let check_table = |name: &str, header: &str| {
         assert_eq!(read(name).lines().next(), Some(header), "{name}");
         for column in header.split(',') {
             assert!(
@@ -259,6 +260,9 @@ fn run_writes_the_documented_files() {
                 "docs/outputs.md lacks `{column}`"
             );
         }
+    };
+    for (name, header) in headers {
+        check_table(name, header);
     }
     let summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
     for key in [
@@ -282,6 +286,18 @@ fn run_writes_the_documented_files() {
         "second_fragment_mass_fraction",
         "seed",
         "crackle_version",
+        "xi_all",
+        "xi_all_se",
+        "b_value_all",
+        "cutoff_size",
+        "cutoff_exponent",
+        "xi_windows",
+        "xi_strain_bins",
+        "nu_energy",
+        "tau_fragments",
+        "mu_fragments",
+        "m_star_fraction",
+        "d2_windows",
     ] {
         assert!(summary.get(key).is_some(), "summary.json lacks `{key}`");
         assert!(
@@ -305,26 +321,6 @@ fn run_writes_the_documented_files() {
     assert_eq!(summary["particles"].as_u64().unwrap() as usize, particles);
     let rrd = std::fs::metadata(out.join("run.rrd")).unwrap();
     assert!(rrd.len() > 1000, "run.rrd has {} bytes", rrd.len());
-    for key in [
-        "xi_all",
-        "xi_all_se",
-        "b_value_all",
-        "cutoff_size",
-        "cutoff_exponent",
-        "xi_windows",
-        "xi_strain_bins",
-        "nu_energy",
-        "tau_fragments",
-        "mu_fragments",
-        "m_star_fraction",
-        "d2_windows",
-    ] {
-        assert!(summary.get(key).is_some(), "summary.json lacks `{key}`");
-        assert!(
-            docs.contains(&format!("`{key}`")),
-            "docs/outputs.md lacks `{key}`"
-        );
-    }
     // `crackle analyze` recomputes the same statistics from the tables alone.
     let before = read("summary.json");
     let status = crackle()
@@ -354,13 +350,7 @@ fn run_writes_the_documented_files() {
         ("burst_series.csv", crackle::io::BURST_SERIES_HEADER),
         ("correlation.csv", crackle::io::CORRELATION_HEADER),
     ] {
-        assert_eq!(read(name).lines().next(), Some(header), "{name}");
-        for column in header.split(',') {
-            assert!(
-                docs.contains(&format!("`{column}`")),
-                "docs/outputs.md lacks `{column}`"
-            );
-        }
+        check_table(name, header);
     }
     // A directory without a run is bad input: exit 2, one line.
     let missing = crackle()

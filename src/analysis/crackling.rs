@@ -252,9 +252,13 @@ pub fn crackling_stats(
         ),
         _ => (Cutoff::None, "pure_power_law"),
     };
-    let windows = bursts
+    // Full windows only: a last partial window is dropped.
+    let full: Vec<&[BurstRecord]> = bursts
         .chunks(p.window.max(1))
         .filter(|g| g.len() == p.window.max(1))
+        .collect();
+    let windows = full
+        .iter()
         .enumerate()
         .map(|(k, g)| {
             let range = (g[0].strain, g[g.len() - 1].strain);
@@ -324,9 +328,8 @@ pub fn crackling_stats(
     let correlation_radii: Vec<f64> = (0..=27)
         .map(|k| p.diameter_m * 10f64.powf(-3.0 + k as f64 / 8.0))
         .collect();
-    let correlation = bursts
-        .chunks(p.window.max(1))
-        .filter(|g| g.len() == p.window.max(1))
+    let correlation = full
+        .iter()
         .map(|g| {
             let pos: Vec<Vector3<f64>> = g.iter().map(|b| Vector3::from(b.position)).collect();
             super::spatial::correlation_integral(&pos, &correlation_radii)

@@ -41,25 +41,29 @@ pub struct BenchArgs {
     json: bool,
 }
 
+/// Runs `work` `repeat` times; returns the last result with the fastest and the median time
+/// in seconds (the work of each repetition alone, not its set-up outside `work`).
+fn timed<T>(repeat: usize, mut work: impl FnMut() -> Result<T>) -> Result<(T, f64, f64)> {
+    let mut secs = Vec::with_capacity(repeat);
+    let mut last = None;
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        last = Some(work()?);
+        secs.push(t.elapsed().as_secs_f64());
+    }
+    secs.sort_by(f64::total_cmp);
+    let result = last.expect("at least one repetition");
+    Ok((result, secs[0], secs[secs.len() / 2]))
+}
+
 pub fn run(args: BenchArgs) -> Result<()> {
     let config = args.common.resolve()?;
     let repeat = args.repeat.max(1);
     match args.stage {
         Stage::Sample => {
-            let mut secs = Vec::new();
-            let mut particles = 0;
-            let mut dropped = 0;
-            let mut steps = 0;
-            for _ in 0..repeat {
-                let t = Instant::now();
-                let (packing, report) = sediment(&config, &mut Silent);
-                secs.push(t.elapsed().as_secs_f64());
-                particles = packing.len();
-                dropped = report.dropped;
-                steps = report.total_steps;
-            }
-            secs.sort_by(f64::total_cmp);
-            let (best, median) = (secs[0], secs[secs.len() / 2]);
+            let ((packing, report), best, median) =
+                timed(repeat, || Ok(sediment(&config, &mut Silent)))?;
+            let (particles, dropped, steps) = (packing.len(), report.dropped, report.total_steps);
             if args.json {
                 println!(
                     "{}",
@@ -126,17 +130,11 @@ pub fn run(args: BenchArgs) -> Result<()> {
         Stage::Contacts => {
             let (packing, _) = sediment(&config, &mut Silent);
             let skin = config.compression.skin_rmin * packing.r_min_m;
-            let mut secs = Vec::new();
-            let mut pairs = 0;
-            for _ in 0..repeat {
+            let (pairs, best, median) = timed(repeat, || {
                 let mut list = crackle::contacts::ContactList::default();
-                let t = Instant::now();
                 list.rebuild(&packing.positions, &packing.radii, skin, |_, _| false);
-                secs.push(t.elapsed().as_secs_f64());
-                pairs = list.pairs.len();
-            }
-            secs.sort_by(f64::total_cmp);
-            let (best, median) = (secs[0], secs[secs.len() / 2]);
+                Ok(list.pairs.len())
+            })?;
             let particles = packing.len();
             if args.json {
                 println!(
@@ -165,15 +163,9 @@ pub fn run(args: BenchArgs) -> Result<()> {
         Stage::Bonds => {
             let (packing, _) = sediment(&config, &mut Silent);
             let points: Vec<[f64; 3]> = packing.positions.iter().map(|p| [p.x, p.y, p.z]).collect();
-            let mut secs = Vec::new();
-            let mut beams = 0;
-            for _ in 0..repeat {
-                let t = Instant::now();
-                beams = crackle::bonds::delaunay::delaunay_edges(&points)?.len();
-                secs.push(t.elapsed().as_secs_f64());
-            }
-            secs.sort_by(f64::total_cmp);
-            let (best, median) = (secs[0], secs[secs.len() / 2]);
+            let (beams, best, median) = timed(repeat, || {
+                Ok(crackle::bonds::delaunay::delaunay_edges(&points)?.len())
+            })?;
             let particles = packing.len();
             if args.json {
                 println!(
