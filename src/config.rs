@@ -278,6 +278,10 @@ pub struct CompressionConfig {
     /// The yield point is where `σ(ε)` leaves the elastic line for good (up to the peak) by
     /// more than this fraction of the line. Dimensionless, default 0.02.
     pub yield_deviation: f64,
+    /// Strain of the implicit elastic check (`crackle check-elastic`, and `crackle run`
+    /// unless `--no-elastic-check`) as a fraction of the predicted first-break strain,
+    /// dimensionless, in (0, 1). Default 0.5.
+    pub elastic_check_fraction: f64,
 }
 
 impl Default for CompressionConfig {
@@ -299,6 +303,7 @@ impl Default for CompressionConfig {
             modulus_fit_low: 0.1,
             modulus_fit_high: 0.5,
             yield_deviation: 0.02,
+            elastic_check_fraction: 0.5,
         }
     }
 }
@@ -695,6 +700,15 @@ impl Config {
         range(
             "compression.yield_deviation",
             c.yield_deviation,
+            0.0,
+            false,
+            1.0,
+            false,
+            "(0, 1)",
+        )?;
+        range(
+            "compression.elastic_check_fraction",
+            c.elastic_check_fraction,
             0.0,
             false,
             1.0,

@@ -401,8 +401,13 @@ pub fn write_run(
     let records: Vec<crate::analysis::crackling::BurstRecord> =
         run.bursts.iter().map(Into::into).collect();
     write_stats(dir, &records, &run.stats)?;
-    let json = serde_json::to_string_pretty(&run.summary).expect("summary serialises");
-    write_atomic(&dir.join("summary.json"), format!("{json}\n").as_bytes())
+    write_json(&dir.join("summary.json"), &run.summary)
+}
+
+/// Writes `value` as pretty JSON (NaN as `null`) to `path`, atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let json = serde_json::to_string_pretty(value).expect("crackle's reports serialise");
+    write_atomic(path, format!("{json}\n").as_bytes())
 }
 
 /// Header of `windows.csv` and `strain_bins.csv`.

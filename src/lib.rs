@@ -18,6 +18,7 @@ pub mod contacts;
 pub mod engine;
 pub mod error;
 pub mod experiment;
+pub mod implicit;
 pub mod integrate;
 pub mod io;
 pub mod progress;

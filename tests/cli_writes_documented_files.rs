@@ -305,6 +305,27 @@ fn run_writes_the_documented_files() {
             "docs/outputs.md lacks `{key}`"
         );
     }
+    // The implicit elastic check runs by default and documents its keys.
+    let check: serde_json::Value = serde_json::from_str(&read("elastic_check.json")).unwrap();
+    for key in [
+        "check_strain",
+        "implicit_modulus_pa",
+        "explicit_modulus_pa",
+        "modulus_rel_diff",
+        "curve_modulus_pa",
+        "displacement_rel_l2",
+        "predicted_first_break_strain",
+        "explicit_first_break_strain",
+        "dofs",
+        "factor_secs",
+    ] {
+        assert!(check.get(key).is_some(), "elastic_check.json lacks `{key}`");
+        assert!(
+            docs.contains(&format!("`{key}`")),
+            "docs/outputs.md lacks `{key}`"
+        );
+    }
+    assert!(check["implicit_modulus_pa"].as_f64().unwrap() > 0.0);
     let breaks = read("breaks.csv").lines().count() - 1;
     let sizes: usize = read("bursts.csv")
         .lines()

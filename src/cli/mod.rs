@@ -3,6 +3,7 @@
 
 mod analyze;
 mod bench;
+mod check_elastic;
 mod export;
 mod progress;
 mod run;
@@ -32,6 +33,9 @@ enum Command {
     /// Recompute the crackling-noise statistics of a run from its tables (updates
     /// summary.json, writes windows.csv, strain_bins.csv, burst_series.csv).
     Analyze(analyze::AnalyzeArgs),
+    /// Check the elastic regime against the implicit quasi-static solution of the intact
+    /// beam network (faer sparse Cholesky); writes DIR/elastic_check.json.
+    CheckElastic(check_elastic::CheckElasticArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
@@ -130,6 +134,7 @@ pub fn main() -> Result<()> {
         Command::Run(args) => run::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::CheckElastic(args) => check_elastic::run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {
             let config = args.common.resolve()?;

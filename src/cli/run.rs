@@ -1,5 +1,6 @@
 //! `crackle run`: sample → bonds → compression → analysis in one go (or from a saved sample),
-//! writing the tables, `summary.json` and the recording into one directory.
+//! writing the tables, `summary.json`, the implicit elastic check `elastic_check.json` and the
+//! recording into one directory.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -7,7 +8,8 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 use crackle::compression::NoObserver;
-use crackle::io::{prepare_out_dir, read_packing, write_run};
+use crackle::implicit::{ExplicitProbe, ImplicitCheck};
+use crackle::io::{prepare_out_dir, read_packing, write_json, write_run};
 use crackle::sample::sediment;
 use crackle::telemetry::Telemetry;
 
@@ -30,6 +32,9 @@ pub struct RunArgs {
     /// Particle frames in the recording over a run to `compression.max_strain`.
     #[arg(long, default_value_t = 300)]
     frames: u64,
+    /// Skip the implicit elastic check (DIR/elastic_check.json; see `crackle check-elastic`).
+    #[arg(long)]
+    no_elastic_check: bool,
     /// No progress output.
     #[arg(long, short)]
     quiet: bool,
@@ -65,6 +70,21 @@ pub fn run(args: RunArgs) -> Result<()> {
         );
     }
     let mut c = compression;
+    let implicit = if args.no_elastic_check {
+        None
+    } else {
+        let check = ImplicitCheck::new(&c, config.compression.elastic_check_fraction)?;
+        if !args.quiet {
+            eprintln!(
+                "run: implicit check: E = {:.3} GPa, first break predicted at ε = {:.6} ({} unknowns, factorised in {:.2} s)",
+                check.solution.modulus_pa * 1e-9,
+                check.predicted.map_or(f64::NAN, |p| p.0),
+                check.solution.dofs,
+                check.solution.factor_secs
+            );
+        }
+        Some(check)
+    };
     let mut telemetry = if args.no_recording {
         None
     } else {
@@ -83,12 +103,35 @@ pub fn run(args: RunArgs) -> Result<()> {
             config.compression.max_strain,
         )?)
     };
+    if let (Some(t), Some(check)) = (telemetry.as_mut(), &implicit) {
+        t.log_implicit(&c, check)?;
+    }
+    let mut no_observer = NoObserver;
     let observer: &mut dyn crackle::compression::Observer = match telemetry.as_mut() {
         Some(t) => t,
-        None => &mut NoObserver,
+        None => &mut no_observer,
     };
-    let result = crackle::experiment::run(&mut c, &packing, &config, &mut reporter, observer);
+    let (result, check) = match &implicit {
+        Some(k) => {
+            let mut probe = ExplicitProbe::new(observer, k.check_strain, false);
+            let r = crackle::experiment::run(&mut c, &packing, &config, &mut reporter, &mut probe);
+            let check = k
+                .compare(&c, &r.record.curve, &probe)
+                .with_curve_modulus(r.summary.youngs_modulus_pa);
+            (r, Some((check, probe.at_check)))
+        }
+        None => (
+            crackle::experiment::run(&mut c, &packing, &config, &mut reporter, observer),
+            None,
+        ),
+    };
     write_run(&args.out, &result, &c)?;
+    if let Some((check, at_check)) = &check {
+        write_json(&args.out.join("elastic_check.json"), check)?;
+        if let Some(t) = &telemetry {
+            t.log_elastic_check(&c, check, at_check.as_ref())?;
+        }
+    }
     if let Some(t) = &telemetry {
         t.finish(&c, &result)?;
     }

@@ -8,6 +8,10 @@
 //! - `curves/stress_mpa`, `curves/damage`, `curves/kinetic_energy_j`: the stress–strain
 //!   curve's columns, on the timelines `step` and `time` (simulated seconds), with the
 //!   strain logged as `curves/strain` so every series can be read against it;
+//! - `curves/implicit_stress_mpa`: the implicit quasi-static line `E_implicit ε` (while it
+//!   is within 1.5× the largest stress so far);
+//! - `elastic_check/implicit_displacement`, `elastic_check/explicit_displacement`: the
+//!   displacement fields of the elastic check at its strain, as magnified arrows;
 //! - `log`: notable moments (start, first break, peak, end) as text entries;
 //! - at the end, `fragments/reassembled`: the grains at their initial positions coloured by
 //!   the size of the fragment they belong to.
@@ -19,6 +23,7 @@ use rerun::RecordingStream;
 use crate::compression::{Compression, Observer, Role, StressPoint};
 use crate::engine::BeamBreak;
 use crate::experiment::RunResult;
+use crate::implicit::{ElasticCheck, ImplicitCheck};
 
 /// Errors of the recording (a sink that cannot be written).
 pub type TelemetryError = rerun::RecordingStreamError;
@@ -48,6 +53,9 @@ pub struct Telemetry {
     last_break_step: Option<u64>,
     first_break_logged: bool,
     break_radius: f32,
+    implicit_modulus: Option<f64>,
+    max_stress: f64,
+    arrow_scale: f64,
 }
 
 impl Telemetry {
@@ -84,6 +92,9 @@ impl Telemetry {
             last_break_step: None,
             first_break_logged: false,
             break_radius: 2.0 * b.radius.iter().cloned().fold(f64::INFINITY, f64::min) as f32,
+            implicit_modulus: None,
+            max_stress: 0.0,
+            arrow_scale: 1.0,
         };
         t.set_time(run);
         t.rec.log(
@@ -116,6 +127,99 @@ impl Telemetry {
         self.rec.log(
             "sample/particles",
             &rerun::Points3D::update_fields().with_positions(pos),
+        )
+    }
+
+    /// Logs the implicit elastic solution before the run: the displacement field at the
+    /// check strain as arrows from the grains (magnified so that the longest is a tenth of
+    /// the sample's diameter; the factor is in the log), and from then on the implicit line
+    /// `σ = E_implicit ε` beside σ(ε).
+    pub fn log_implicit(
+        &mut self,
+        run: &Compression,
+        check: &ImplicitCheck,
+    ) -> Result<(), TelemetryError> {
+        let sol = &check.solution;
+        self.implicit_modulus = Some(sol.modulus_pa);
+        let longest = sol
+            .displacement
+            .iter()
+            .map(|u| u.norm())
+            .fold(0.0, f64::max);
+        self.arrow_scale = if longest > 0.0 {
+            0.1 * run.diameter_m / longest
+        } else {
+            1.0
+        };
+        self.log_arrows(
+            run,
+            "elastic_check/implicit_displacement",
+            &sol.displacement,
+            [80, 160, 255],
+        )?;
+        self.rec.log(
+            "log",
+            &rerun::TextLog::new(format!(
+                "implicit check: E = {:.3} GPa, first break predicted at strain {:.6}; displacements at strain {:.6} drawn ×{:.0}",
+                sol.modulus_pa * 1e-9,
+                check.predicted.map_or(f64::NAN, |p| p.0),
+                check.check_strain,
+                self.arrow_scale
+            )),
+        )
+    }
+
+    fn log_arrows(
+        &self,
+        run: &Compression,
+        path: &str,
+        u: &[nalgebra::Vector3<f64>],
+        colour: [u8; 3],
+    ) -> Result<(), TelemetryError> {
+        let k = self.arrow_scale;
+        let origins = run
+            .initial_positions
+            .iter()
+            .map(|p| [p.x as f32, p.y as f32, p.z as f32]);
+        let vectors = u
+            .iter()
+            .map(|v| [(v.x * k) as f32, (v.y * k) as f32, (v.z * k) as f32]);
+        self.rec.log_static(
+            path,
+            &rerun::Arrows3D::from_vectors(vectors)
+                .with_origins(origins)
+                .with_colors([rerun::Color::from_rgb(colour[0], colour[1], colour[2])]),
+        )
+    }
+
+    /// Logs the outcome of the elastic check: the explicit displacement field at the check
+    /// strain (scaled like the implicit one) and the figures of `elastic_check.json`.
+    pub fn log_elastic_check(
+        &self,
+        run: &Compression,
+        check: &ElasticCheck,
+        at_check: Option<&(f64, Vec<nalgebra::Vector3<f64>>)>,
+    ) -> Result<(), TelemetryError> {
+        self.set_time(run);
+        if let Some((_, u)) = at_check {
+            self.log_arrows(
+                run,
+                "elastic_check/explicit_displacement",
+                u,
+                [255, 140, 60],
+            )?;
+        }
+        self.rec.log(
+            "log",
+            &rerun::TextLog::new(format!(
+                "elastic check: E implicit {:.3} GPa vs explicit {:.3} GPa ({:+.2} %), displacement L2 {:.2} %, first break predicted {:.6} vs {:.6}",
+                check.implicit_modulus_pa * 1e-9,
+                check.explicit_modulus_pa * 1e-9,
+                100.0 * (check.explicit_modulus_pa / check.implicit_modulus_pa - 1.0),
+                100.0 * check.displacement_rel_l2,
+                check.predicted_first_break_strain,
+                check.explicit_first_break_strain
+            )),
         )
     }
 
@@ -209,6 +313,17 @@ impl Observer for Telemetry {
 
     fn record(&mut self, run: &Compression, p: &StressPoint) {
         self.set_time(run);
+        self.max_stress = self.max_stress.max(p.stress_pa);
+        // The implicit line while it is still comparable with the curve (it is linear; the
+        // sample is not once it has softened).
+        if let Some(e) = self.implicit_modulus
+            && e * p.strain <= 1.5 * self.max_stress.max(0.0) + f64::MIN_POSITIVE
+        {
+            let _ = self.rec.log(
+                "curves/implicit_stress_mpa",
+                &rerun::Scalars::new([e * p.strain * 1e-6]),
+            );
+        }
         let _ = self.rec.log(
             "curves/stress_mpa",
             &rerun::Scalars::new([p.stress_pa * 1e-6]),

@@ -1,0 +1,579 @@
+//! Implicit quasi-static check of the elastic regime (model.md §9).
+//!
+//! The intact beam network, linearised at the bonding configuration, is a linear elastic
+//! frame: `K u = f` with 6 degrees of freedom per grain (displacement and small rotation
+//! vector) and `K` assembled from the same 12×12 element the dynamics uses
+//! ([`stiffness_matrix`], paper Eqs. 5–7 at zero deformation). With the boundary conditions of
+//! the compression test — bottom layer fixed, top layer displaced by `δ = ε H0` downwards,
+//! neither rotating, side free — the free degrees of freedom solve
+//! `K_ff u_f = −K_fc u_c` (faer's sparse Cholesky; the system is Jacobi-scaled first, since
+//! translations and rotations differ in units by many orders). The reaction on the top layer
+//! gives the implicit Young's modulus `E = σ/ε`, `σ = F_z/(π D0²/4)` as in paper Eq. 10.
+//!
+//! The solution is linear in `ε`, so each beam's axial strain and bending angles are `a ε` and
+//! `c ε`, and its breaking criterion (paper Eq. 8) at strain `ε` is `(aε/ε_th)² + cε/Θ_th`
+//! for elongated beams (`a > 0`); the smallest `ε` at which one reaches 1 is the predicted
+//! first-break strain.
+//!
+//! Grains with no intact beam are held out (counted); a cluster of grains bonded to neither
+//! layer makes `K` singular and is reported as such before any factorisation.
+
+use std::time::Instant;
+
+use faer::linalg::solvers::Solve;
+use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
+use faer::sparse::{SparseColMat, Triplet};
+use faer::{Mat, Side};
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use crate::analysis::lsq::fit_line;
+use crate::bonds::beam::{BreakThresholds, stiffness_matrix};
+use crate::bonds::network::BeamNetwork;
+use crate::compression::{Compression, Observer, Role, StressPoint};
+use crate::engine::BeamBreak;
+use crate::error::Error;
+
+/// The solution of the clamped network at one strain.
+#[derive(Debug, Clone)]
+pub struct ElasticSolution {
+    /// The strain solved for (compression positive).
+    pub strain: f64,
+    /// Unknowns of the linear system (6 per free, bonded grain).
+    pub dofs: usize,
+    /// Stored nonzeros of the matrix's lower triangle.
+    pub nonzeros: usize,
+    /// Grains with no intact beam, held out of the system.
+    pub held_out: usize,
+    /// Axial force the sample exerts on the top layer, N (positive in compression).
+    pub reaction_n: f64,
+    /// Implicit Young's modulus `σ/ε`, Pa.
+    pub modulus_pa: f64,
+    /// Displacement of every grain, m (zero for the held-out and bottom grains).
+    pub displacement: Vec<Vector3<f64>>,
+    /// Small rotation vector of every grain, rad.
+    pub rotation: Vec<Vector3<f64>>,
+    /// Whether each grain's displacement was solved for (free and bonded).
+    pub unknown: Vec<bool>,
+    /// Elastic energy `½ uᵀ K u`, J.
+    pub energy_j: f64,
+    /// Seconds of the symbolic analysis.
+    pub symbolic_secs: f64,
+    /// Seconds of the numeric factorisation.
+    pub factor_secs: f64,
+    /// Seconds of the triangular solves.
+    pub solve_secs: f64,
+}
+
+/// Degrees of freedom of the clamped problem: for each grain its first unknown (6
+/// consecutive), or `None` if it is clamped or held out.
+struct Dofs {
+    first: Vec<Option<usize>>,
+    count: usize,
+    held_out: usize,
+}
+
+/// Numbers the unknowns and rejects clusters bonded to neither clamped layer.
+fn number_dofs(net: &BeamNetwork, roles: &[Role]) -> Result<Dofs, Error> {
+    let n = roles.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut bonded = vec![false; n];
+    for b in (0..net.len()).filter(|&b| net.intact[b]) {
+        let (i, j) = (net.a[b] as usize, net.b[b] as usize);
+        bonded[i] = true;
+        bonded[j] = true;
+        let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+        if ri != rj {
+            parent[ri.max(rj)] = ri.min(rj);
+        }
+    }
+    let mut anchored = vec![false; n];
+    for i in (0..n).filter(|&i| roles[i] != Role::Free) {
+        let r = find(&mut parent, i);
+        anchored[r] = true;
+    }
+    let mut floating = 0;
+    let mut clusters = std::collections::BTreeSet::new();
+    for i in (0..n).filter(|&i| roles[i] == Role::Free && bonded[i]) {
+        let r = find(&mut parent, i);
+        if !anchored[r] {
+            floating += 1;
+            clusters.insert(r);
+        }
+    }
+    if floating > 0 {
+        return Err(Error::Setup(format!(
+            "the stiffness matrix is singular: {floating} grains in {} clusters are bonded to \
+             neither clamped layer (a floating cluster can move as a rigid body)",
+            clusters.len()
+        )));
+    }
+    let mut first = vec![None; n];
+    let mut count = 0;
+    let mut held_out = 0;
+    for i in 0..n {
+        if !bonded[i] {
+            held_out += 1;
+        } else if roles[i] == Role::Free {
+            first[i] = Some(count);
+            count += 6;
+        }
+    }
+    Ok(Dofs {
+        first,
+        count,
+        held_out,
+    })
+}
+
+/// Solves the intact network of `net` at bonding positions `positions` with the clamped
+/// layers of `roles` for the strain `strain` of a sample of height `height_m` and diameter
+/// `diameter_m`.
+pub fn solve_clamped(
+    net: &BeamNetwork,
+    positions: &[Vector3<f64>],
+    roles: &[Role],
+    height_m: f64,
+    diameter_m: f64,
+    strain: f64,
+) -> Result<ElasticSolution, Error> {
+    let dofs = number_dofs(net, roles)?;
+    let n = roles.len();
+    // Prescribed displacement of each clamped grain (rotations zero).
+    let delta = strain * height_m;
+    let prescribed = |i: usize| -> Vector3<f64> {
+        match roles[i] {
+            Role::Top => Vector3::new(0.0, 0.0, -delta),
+            _ => Vector3::zeros(),
+        }
+    };
+    let beams: Vec<usize> = (0..net.len()).filter(|&b| net.intact[b]).collect();
+    let element = |b: usize| {
+        let (i, j) = (net.a[b] as usize, net.b[b] as usize);
+        let axis = (positions[j] - positions[i]).normalize();
+        stiffness_matrix(&net.section[b], &axis)
+    };
+    // Global index of local DOF k (0..12) of beam b, if unknown.
+    let global = |b: usize, k: usize| -> Option<usize> {
+        let g = if k < 6 { net.a[b] } else { net.b[b] } as usize;
+        dofs.first[g].map(|f| f + k % 6)
+    };
+    // The diagonal first, for the Jacobi scaling.
+    let mut diag = vec![0.0; dofs.count];
+    let mut rhs = vec![0.0; dofs.count];
+    let mut triplets = Vec::with_capacity(beams.len() * 78);
+    let kes: Vec<_> = beams.iter().map(|&b| element(b)).collect();
+    for (&b, ke) in beams.iter().zip(&kes) {
+        for k in 0..12 {
+            if let Some(g) = global(b, k) {
+                diag[g] += ke[(k, k)];
+            }
+        }
+    }
+    let scale: Vec<f64> = diag.iter().map(|&d| 1.0 / d.sqrt()).collect();
+    for (&b, ke) in beams.iter().zip(&kes) {
+        let known = [prescribed(net.a[b] as usize), prescribed(net.b[b] as usize)];
+        for r in 0..12 {
+            let Some(gr) = global(b, r) else { continue };
+            for c in 0..12 {
+                match global(b, c) {
+                    Some(gc) if gc <= gr => {
+                        triplets.push(Triplet::new(gr, gc, ke[(r, c)] * scale[gr] * scale[gc]))
+                    }
+                    Some(_) => {}
+                    None => {
+                        // A clamped DOF: translations carry the prescribed displacement.
+                        if c % 6 < 3 {
+                            let u = known[c / 6][c % 3];
+                            rhs[gr] -= ke[(r, c)] * u * scale[gr];
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let matrix =
+        SparseColMat::<usize, f64>::try_new_from_triplets(dofs.count, dofs.count, &triplets)
+            .map_err(|e| Error::Setup(format!("cannot assemble the stiffness matrix: {e:?}")))?;
+    drop(triplets);
+    let nonzeros = matrix.compute_nnz();
+    // From the unknowns (scaled) to the solution: the displacement field, the reaction on the
+    // top layer (the force the beams exert on it, −(K u) over its grains) and the energy
+    // ½ uᵀ K u, beam by beam.
+    let finish = |x: &[f64], nonzeros: usize, (symbolic_secs, factor_secs, solve_secs)| {
+        let mut displacement = vec![Vector3::zeros(); n];
+        let mut rotation = vec![Vector3::zeros(); n];
+        for i in 0..n {
+            match dofs.first[i] {
+                Some(f) => {
+                    displacement[i] = Vector3::from_fn(|k, _| x[f + k] * scale[f + k]);
+                    rotation[i] = Vector3::from_fn(|k, _| x[f + 3 + k] * scale[f + 3 + k]);
+                }
+                None => displacement[i] = prescribed(i),
+            }
+        }
+        let mut reaction_n = 0.0;
+        let mut energy_j = 0.0;
+        for (&b, ke) in beams.iter().zip(&kes) {
+            let (i, j) = (net.a[b] as usize, net.b[b] as usize);
+            let mut u = nalgebra::SVector::<f64, 12>::zeros();
+            u.fixed_rows_mut::<3>(0).copy_from(&displacement[i]);
+            u.fixed_rows_mut::<3>(3).copy_from(&rotation[i]);
+            u.fixed_rows_mut::<3>(6).copy_from(&displacement[j]);
+            u.fixed_rows_mut::<3>(9).copy_from(&rotation[j]);
+            let f = ke * u;
+            energy_j += 0.5 * u.dot(&f);
+            if roles[i] == Role::Top {
+                reaction_n -= f[2];
+            }
+            if roles[j] == Role::Top {
+                reaction_n -= f[8];
+            }
+        }
+        let area = 0.25 * std::f64::consts::PI * diameter_m * diameter_m;
+        ElasticSolution {
+            strain,
+            dofs: dofs.count,
+            nonzeros,
+            held_out: dofs.held_out,
+            reaction_n,
+            modulus_pa: reaction_n / area / strain,
+            displacement,
+            rotation,
+            unknown: dofs.first.iter().map(Option::is_some).collect(),
+            energy_j,
+            symbolic_secs,
+            factor_secs,
+            solve_secs,
+        }
+    };
+    let t = Instant::now();
+    if dofs.count == 0 {
+        // Every grain is clamped or held out: nothing to solve.
+        return Ok(finish(&[], 0, (0.0, 0.0, 0.0)));
+    }
+    let symbolic = SymbolicLlt::try_new(matrix.symbolic(), Side::Lower)
+        .map_err(|e| Error::Setup(format!("symbolic Cholesky analysis failed: {e:?}")))?;
+    let symbolic_secs = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let llt = Llt::try_new_with_symbolic(symbolic, matrix.as_ref(), Side::Lower).map_err(|e| {
+        Error::Setup(format!(
+            "the stiffness matrix is not positive definite ({e}); a grain or cluster may be \
+             free to move without deforming a beam"
+        ))
+    })?;
+    let factor_secs = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let b = Mat::from_fn(dofs.count, 1, |i, _| rhs[i]);
+    let x = llt.solve(&b);
+    let solve_secs = t.elapsed().as_secs_f64();
+    let x: Vec<f64> = (0..dofs.count).map(|i| x[(i, 0)]).collect();
+    Ok(finish(
+        &x,
+        nonzeros,
+        (symbolic_secs, factor_secs, solve_secs),
+    ))
+}
+impl ElasticSolution {
+    /// The same solution at another strain (the problem is linear).
+    pub fn scaled(&self, strain: f64) -> ElasticSolution {
+        let k = strain / self.strain;
+        ElasticSolution {
+            strain,
+            reaction_n: self.reaction_n * k,
+            displacement: self.displacement.iter().map(|u| u * k).collect(),
+            rotation: self.rotation.iter().map(|u| u * k).collect(),
+            energy_j: self.energy_j * k * k,
+            unknown: self.unknown.clone(),
+            ..*self
+        }
+    }
+}
+
+/// The implicit side of the check for a compression set up but not yet run: the linear
+/// solution at the check strain, `fraction` of the predicted first-break strain (of `ε_th`
+/// when no beam would break).
+#[derive(Debug, Clone)]
+pub struct ImplicitCheck {
+    /// The solution at `check_strain`.
+    pub solution: ElasticSolution,
+    /// Predicted first-break strain and beam.
+    pub predicted: Option<(f64, usize)>,
+    /// Strain of the comparison.
+    pub check_strain: f64,
+}
+
+impl ImplicitCheck {
+    /// Solves the network of `c` and predicts its first break.
+    pub fn new(c: &Compression, fraction: f64) -> Result<Self, Error> {
+        let thresholds = &c.engine.params.thresholds;
+        let unit = solve_compression(c, thresholds.strain)?;
+        let predicted =
+            predicted_first_break(&c.engine.net, &c.initial_positions, &unit, thresholds);
+        let check_strain = fraction * predicted.map_or(thresholds.strain, |p| p.0);
+        Ok(ImplicitCheck {
+            solution: unit.scaled(check_strain),
+            predicted,
+            check_strain,
+        })
+    }
+
+    /// Compares with the explicit run `c`: its stress–strain curve and what `probe` saw.
+    pub fn compare(
+        &self,
+        c: &Compression,
+        curve: &[StressPoint],
+        probe: &ExplicitProbe,
+    ) -> ElasticCheck {
+        compare(
+            &self.solution,
+            self.predicted,
+            curve,
+            probe.at_check.as_ref(),
+            probe.first_break,
+            self.check_strain,
+            c.strain_at(c.ramp_steps as f64),
+        )
+    }
+}
+
+/// Solves the clamped network of a compression set up but not yet run.
+pub fn solve_compression(c: &Compression, strain: f64) -> Result<ElasticSolution, Error> {
+    solve_clamped(
+        &c.engine.net,
+        &c.initial_positions,
+        &c.roles,
+        c.height_m,
+        c.diameter_m,
+        strain,
+    )
+}
+
+/// A beam's axial strain and larger end bending angle in the linear solution.
+pub fn beam_deformation(
+    net: &BeamNetwork,
+    positions: &[Vector3<f64>],
+    sol: &ElasticSolution,
+    b: usize,
+) -> (f64, f64) {
+    let (i, j) = (net.a[b] as usize, net.b[b] as usize);
+    let chord = positions[j] - positions[i];
+    let l0 = chord.norm();
+    let x = chord / l0;
+    let du = sol.displacement[j] - sol.displacement[i];
+    let axial = x.dot(&du) / l0;
+    // The chord turns by ψ = x̂ × Δu / l0; each end's bending angle is its rotation relative
+    // to the chord, perpendicular to the beam (the co-rotated θ of the element).
+    let psi = x.cross(&du) / l0;
+    let perp = |w: Vector3<f64>| {
+        let t = w - psi;
+        (t - x * x.dot(&t)).norm()
+    };
+    let bend = perp(sol.rotation[i]).max(perp(sol.rotation[j]));
+    (axial, bend)
+}
+
+/// The strain (compression positive) at which the first intact beam's criterion reaches 1
+/// in the linear solution, and that beam; `None` if no beam is elongated or bent.
+pub fn predicted_first_break(
+    net: &BeamNetwork,
+    positions: &[Vector3<f64>],
+    sol: &ElasticSolution,
+    thresholds: &BreakThresholds,
+) -> Option<(f64, usize)> {
+    let mut best: Option<(f64, usize)> = None;
+    for b in (0..net.len()).filter(|&b| net.intact[b]) {
+        let (axial, bend) = beam_deformation(net, positions, sol, b);
+        // Per unit strain: only beams that lengthen as the sample is compressed can break.
+        let a = axial / sol.strain;
+        if a <= 0.0 {
+            continue;
+        }
+        let qa = (a / thresholds.strain).powi(2);
+        let qc = bend / sol.strain / thresholds.angle;
+        // Smallest positive root of qa s² + qc s − 1 = 0 (stable form).
+        let s = 2.0 / (qc + (qc * qc + 4.0 * qa).sqrt());
+        if best.is_none_or(|(bs, _)| s < bs) {
+            best = Some((s, b));
+        }
+    }
+    best
+}
+
+/// The comparison of the implicit solution with an explicit run (`elastic_check.json`; keys
+/// and meanings in docs/outputs.md).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ElasticCheck {
+    /// Strain of the comparison (before the first break).
+    pub check_strain: f64,
+    /// Implicit Young's modulus, Pa.
+    pub implicit_modulus_pa: f64,
+    /// Explicit modulus: least-squares slope of the run's σ(ε) from the end of the loading
+    /// ramp to the first break (the whole elastic stretch, so that it averages over the
+    /// elastic waves reverberating between the layers), Pa.
+    pub explicit_modulus_pa: f64,
+    /// `|E_explicit − E_implicit| / E_implicit`.
+    pub modulus_rel_diff: f64,
+    /// The modulus of the whole run's curve (`youngs_modulus_pa` of summary.json, fitted
+    /// between `modulus_fit_low` and `modulus_fit_high` of the peak stress), Pa; only from
+    /// `crackle run`, which goes past the peak.
+    pub curve_modulus_pa: Option<f64>,
+    /// `|E_curve − E_implicit| / E_implicit`, when `curve_modulus_pa` is known.
+    pub curve_modulus_rel_diff: Option<f64>,
+    /// `‖u_explicit − u_implicit‖ / ‖u_implicit‖` over the free, bonded grains at the check
+    /// strain (translations).
+    pub displacement_rel_l2: f64,
+    /// Predicted first-break strain from the linear solution.
+    pub predicted_first_break_strain: f64,
+    /// Beam predicted to break first.
+    pub predicted_first_break_beam: Option<usize>,
+    /// Strain of the first break in the explicit run (NaN if none broke).
+    pub explicit_first_break_strain: f64,
+    /// Beam that broke first in the explicit run.
+    pub explicit_first_break_beam: Option<usize>,
+    /// `(explicit − predicted) / predicted` first-break strain.
+    pub first_break_rel_diff: f64,
+    /// Unknowns of the linear system.
+    pub dofs: usize,
+    /// Stored nonzeros of the lower triangle.
+    pub nonzeros: usize,
+    /// Grains with no beam, held out.
+    pub held_out_particles: usize,
+    /// Seconds of the symbolic analysis.
+    pub symbolic_secs: f64,
+    /// Seconds of the numeric factorisation.
+    pub factor_secs: f64,
+    /// Seconds of the triangular solves.
+    pub solve_secs: f64,
+}
+
+/// Relative L2 difference of the explicit displacements `explicit` (per grain) from the
+/// implicit ones scaled to the same strain, over the free grains with a degree of freedom.
+pub fn displacement_rel_l2(sol: &ElasticSolution, explicit: &[Vector3<f64>], strain: f64) -> f64 {
+    let k = strain / sol.strain;
+    let (mut num, mut den) = (0.0, 0.0);
+    for i in (0..sol.unknown.len()).filter(|&i| sol.unknown[i]) {
+        let u = sol.displacement[i] * k;
+        num += (explicit[i] - u).norm_squared();
+        den += u.norm_squared();
+    }
+    (num / den).sqrt()
+}
+
+/// Watches an explicit run for the check: the grains' displacements when the strain first
+/// reaches `check_strain`, and the first break. Passes everything on to `inner`; asks the
+/// run to stop after the first break when `stop_at_first_break` is set.
+pub struct ExplicitProbe<'a> {
+    inner: &'a mut dyn Observer,
+    check_strain: f64,
+    stop_at_first_break: bool,
+    /// Strain and displacements at the check (`None` until reached).
+    pub at_check: Option<(f64, Vec<Vector3<f64>>)>,
+    /// Strain and beam of the first break.
+    pub first_break: Option<(f64, usize)>,
+}
+
+impl<'a> ExplicitProbe<'a> {
+    /// A probe capturing the state at `check_strain`, forwarding to `inner`.
+    pub fn new(inner: &'a mut dyn Observer, check_strain: f64, stop_at_first_break: bool) -> Self {
+        ExplicitProbe {
+            inner,
+            check_strain,
+            stop_at_first_break,
+            at_check: None,
+            first_break: None,
+        }
+    }
+}
+
+impl Observer for ExplicitProbe<'_> {
+    fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) {
+        if self.at_check.is_none() && run.strain() >= self.check_strain {
+            let u = run
+                .engine
+                .bodies
+                .pos
+                .iter()
+                .zip(&run.initial_positions)
+                .map(|(p, p0)| p - p0)
+                .collect();
+            self.at_check = Some((run.strain(), u));
+        }
+        if self.first_break.is_none()
+            && let Some(b) = breaks.first()
+        {
+            self.first_break = Some((run.strain_at(b.step as f64), b.beam as usize));
+        }
+        self.inner.step(run, breaks);
+    }
+
+    fn record(&mut self, run: &Compression, point: &StressPoint) {
+        self.inner.record(run, point);
+    }
+
+    fn stop_requested(&mut self) -> bool {
+        (self.stop_at_first_break && self.first_break.is_some() && self.at_check.is_some())
+            || self.inner.stop_requested()
+    }
+}
+
+impl ElasticCheck {
+    /// Adds the modulus of the whole run's curve.
+    pub fn with_curve_modulus(mut self, modulus_pa: f64) -> Self {
+        self.curve_modulus_pa = Some(modulus_pa);
+        self.curve_modulus_rel_diff =
+            Some((modulus_pa - self.implicit_modulus_pa).abs() / self.implicit_modulus_pa);
+        self
+    }
+}
+
+/// Compares the implicit solution `sol` (its first-break prediction `predicted`) with the
+/// explicit run's curve `curve` and what `probe` saw; the explicit modulus is fitted from
+/// `ramp_strain` (the end of the loading ramp) to the first break.
+pub fn compare(
+    sol: &ElasticSolution,
+    predicted: Option<(f64, usize)>,
+    curve: &[StressPoint],
+    probe_at_check: Option<&(f64, Vec<Vector3<f64>>)>,
+    probe_first_break: Option<(f64, usize)>,
+    check_strain: f64,
+    ramp_strain: f64,
+) -> ElasticCheck {
+    let end = probe_first_break.map_or(f64::INFINITY, |b| b.0);
+    let (x, y): (Vec<f64>, Vec<f64>) = curve
+        .iter()
+        .filter(|p| p.strain >= ramp_strain && p.strain < end)
+        .map(|p| (p.strain, p.stress_pa))
+        .unzip();
+    let explicit_modulus_pa = fit_line(&x, &y, None).map_or(f64::NAN, |f| f.slope);
+    let displacement = probe_at_check.map_or(f64::NAN, |(s, u)| displacement_rel_l2(sol, u, *s));
+    let predicted_strain = predicted.map_or(f64::NAN, |p| p.0);
+    let explicit_strain = probe_first_break.map_or(f64::NAN, |b| b.0);
+    ElasticCheck {
+        check_strain,
+        implicit_modulus_pa: sol.modulus_pa,
+        explicit_modulus_pa,
+        modulus_rel_diff: (explicit_modulus_pa - sol.modulus_pa).abs() / sol.modulus_pa,
+        curve_modulus_pa: None,
+        curve_modulus_rel_diff: None,
+        displacement_rel_l2: displacement,
+        predicted_first_break_strain: predicted_strain,
+        predicted_first_break_beam: predicted.map(|p| p.1),
+        explicit_first_break_strain: explicit_strain,
+        explicit_first_break_beam: probe_first_break.map(|b| b.1),
+        first_break_rel_diff: (explicit_strain - predicted_strain) / predicted_strain,
+        dofs: sol.dofs,
+        nonzeros: sol.nonzeros,
+        held_out_particles: sol.held_out,
+        symbolic_secs: sol.symbolic_secs,
+        factor_secs: sol.factor_secs,
+        solve_secs: sol.solve_secs,
+    }
+}

@@ -1,0 +1,233 @@
+//! The implicit quasi-static solution of the clamped beam network (model.md §9) against
+//! hand-solvable cases:
+//! - one beam between the clamped layers along the load axis: reaction `k δ`;
+//! - one beam across it (clamped–guided): reaction `12 E I δ / l³`, both ends bent by the
+//!   chord rotation `δ/l`;
+//! - one inclined beam that the loading stretches and bends: the predicted first break is
+//!   where `(δ sin α/(l ε_th))² + δ cos α/(l Θ_th) = 1`;
+//! - a straight chain of n equal beams along the axis: reaction `k δ / n`, displacements
+//!   linear in height;
+//! - the same chain across the axis (a clamped–guided beam of length `L = n l` under end
+//!   displacement): reaction `12 E I δ / L³` and deflection `w(ξ) = −δ (3ξ² − 2ξ³)` at the
+//!   nodes, exact for cubic Euler–Bernoulli elements under nodal loads;
+//! - a cluster bonded to neither layer is reported as the cause of a singular matrix;
+//! - on a sedimented sample: every free grain in equilibrium (`K u = 0` at free DOFs) and
+//!   Clapeyron's theorem `½ uᵀ K u = ½ F δ` to round-off.
+
+mod common;
+
+use crackle::bonds::beam::{BreakThresholds, stiffness_matrix};
+use crackle::bonds::network::BeamNetwork;
+use crackle::compression::Role;
+use crackle::implicit::{predicted_first_break, solve_clamped};
+use nalgebra::{SVector, Vector3};
+
+const E: f64 = 6.0e10;
+const NU: f64 = 0.2;
+const R: f64 = 1.0e-4;
+
+/// A straight chain of `n` beams of length `l` from the origin along `dir`: grain 0 in the
+/// bottom layer, grain n in the top one.
+fn chain(n: usize, l: f64, dir: Vector3<f64>) -> (BeamNetwork, Vec<Vector3<f64>>, Vec<Role>) {
+    let pos: Vec<Vector3<f64>> = (0..=n).map(|i| dir * (i as f64 * l)).collect();
+    let radii = vec![R; n + 1];
+    let edges: Vec<(u32, u32)> = (0..n as u32).map(|i| (i, i + 1)).collect();
+    let net = BeamNetwork::from_edges(&pos, &radii, &edges, E, NU);
+    let mut roles = vec![Role::Free; n + 1];
+    roles[0] = Role::Bottom;
+    roles[n] = Role::Top;
+    (net, pos, roles)
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}
+
+#[test]
+fn single_axial_beam_reacts_with_its_spring_constant() {
+    let l = 2.0 * R;
+    let (net, pos, roles) = chain(1, l, Vector3::z());
+    let (h, d, strain) = (1.0e-3, 5.0e-4, 1.0e-4);
+    let sol = solve_clamped(&net, &pos, &roles, h, d, strain).unwrap();
+    let k = net.section[0].axial_stiffness();
+    assert_eq!(sol.dofs, 0);
+    // Answer: F = k δ, δ = ε H.
+    assert!(
+        rel(sol.reaction_n, k * strain * h) < 1e-12,
+        "{}",
+        sol.reaction_n
+    );
+    let area = 0.25 * std::f64::consts::PI * d * d;
+    assert!(rel(sol.modulus_pa, k * h / area) < 1e-12);
+    // Compressed: a beam that shortens can never break.
+    assert!(predicted_first_break(&net, &pos, &sol, &BreakThresholds::default()).is_none());
+}
+
+#[test]
+fn single_transverse_beam_bends_as_clamped_guided() {
+    let l = 2.0 * R;
+    let (net, pos, roles) = chain(1, l, Vector3::x());
+    let (h, strain) = (1.0e-3, 1.0e-5);
+    let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    let s = &net.section[0];
+    let ei = s.youngs * s.inertia;
+    let delta = strain * h;
+    assert!(rel(sol.reaction_n, 12.0 * ei * delta / l.powi(3)) < 1e-12);
+}
+
+#[test]
+fn inclined_beam_break_is_predicted_from_both_terms() {
+    // The top grain sits below and beside the bottom one, so pushing it down stretches the
+    // beam by δ sin α and turns its chord by δ cos α / l against the clamped ends.
+    let (l, alpha) = (2.0 * R, 30f64.to_radians());
+    let (net, pos, roles) = chain(1, l, Vector3::new(alpha.cos(), 0.0, -alpha.sin()));
+    let (h, strain) = (1.0e-3, 1.0e-6);
+    let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    let th = BreakThresholds::default();
+    let (s_break, beam) = predicted_first_break(&net, &pos, &sol, &th).unwrap();
+    assert_eq!(beam, 0);
+    let delta = s_break * h;
+    // Answer: (δ sin α / (l ε_th))² + δ cos α / (l Θ_th) = 1 at the predicted strain.
+    let criterion =
+        (delta * alpha.sin() / (l * th.strain)).powi(2) + delta * alpha.cos() / (l * th.angle);
+    assert!((criterion - 1.0).abs() < 1e-9, "criterion {criterion}");
+}
+
+#[test]
+fn axial_chain_is_springs_in_series() {
+    let (n, l) = (5, 2.0 * R);
+    let (net, pos, roles) = chain(n, l, Vector3::z());
+    let (h, strain) = (n as f64 * l, 1.0e-4);
+    let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    assert_eq!(sol.dofs, 6 * (n - 1));
+    let k = net.section[0].axial_stiffness();
+    let delta = strain * h;
+    assert!(rel(sol.reaction_n, k * delta / n as f64) < 1e-10);
+    for (i, u) in sol.displacement.iter().enumerate() {
+        let want = -delta * i as f64 / n as f64;
+        assert!(
+            (u.z - want).abs() < 1e-10 * delta,
+            "grain {i}: {} vs {want}",
+            u.z
+        );
+        assert!(u.x.abs() + u.y.abs() < 1e-10 * delta);
+    }
+    // Clapeyron: the stored energy is half the work of the reaction.
+    assert!(rel(sol.energy_j, 0.5 * sol.reaction_n * delta) < 1e-10);
+}
+
+#[test]
+fn transverse_chain_is_a_clamped_guided_beam() {
+    let (n, l) = (8, 2.0 * R);
+    let (net, pos, roles) = chain(n, l, Vector3::x());
+    let (h, strain) = (1.0e-3, 1.0e-5);
+    let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    let s = &net.section[0];
+    let ei = s.youngs * s.inertia;
+    let big_l = n as f64 * l;
+    let delta = strain * h;
+    assert!(rel(sol.reaction_n, 12.0 * ei * delta / big_l.powi(3)) < 1e-9);
+    for i in 1..n {
+        let xi = i as f64 / n as f64;
+        let w = -delta * (3.0 * xi * xi - 2.0 * xi.powi(3));
+        let slope = -delta * (6.0 * xi - 6.0 * xi * xi) / big_l;
+        let (u, t) = (sol.displacement[i], sol.rotation[i]);
+        assert!(
+            (u.z - w).abs() < 1e-9 * delta,
+            "grain {i}: w {} vs {w}",
+            u.z
+        );
+        // A rotation θ_y turns the x axis towards −z: θ_y = −dw/dx.
+        assert!(
+            (t.y + slope).abs() < 1e-9 * delta / big_l,
+            "grain {i}: θ {}",
+            t.y
+        );
+    }
+}
+
+#[test]
+fn floating_cluster_is_named_as_the_cause() {
+    let l = 2.0 * R;
+    let pos: Vec<Vector3<f64>> = (0..5).map(|i| Vector3::z() * (i as f64 * l)).collect();
+    let radii = vec![R; 5];
+    // 0–1–2 reaches both layers; 3–4 hang together bonded to nothing else.
+    let net = BeamNetwork::from_edges(&pos, &radii, &[(0, 1), (1, 2), (3, 4)], E, NU);
+    let roles = [Role::Bottom, Role::Free, Role::Top, Role::Free, Role::Free];
+    let err = solve_clamped(&net, &pos, &roles, 1e-3, 5e-4, 1e-4).unwrap_err();
+    let text = err.to_string();
+    assert!(text.contains("2 grains in 1 clusters"), "{text}");
+    assert!(err.is_bad_input());
+}
+
+#[test]
+fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
+    let (packing, _, config) = common::small();
+    let c = crackle::experiment::prepare(packing, config).unwrap();
+    let strain = 1.0e-4;
+    let sol = crackle::implicit::solve_compression(&c, strain).unwrap();
+    let net = &c.engine.net;
+    let n = packing.len();
+    assert!(sol.dofs > 0 && sol.dofs <= 6 * n);
+    // Residual force and torque on every grain: Σ over its beams of K_e u_e.
+    let mut residual = vec![SVector::<f64, 6>::zeros(); n];
+    let mut scale_f = 0.0f64;
+    for b in 0..net.len() {
+        let (i, j) = (net.a[b] as usize, net.b[b] as usize);
+        let axis = (c.initial_positions[j] - c.initial_positions[i]).normalize();
+        let ke = stiffness_matrix(&net.section[b], &axis);
+        let mut u = SVector::<f64, 12>::zeros();
+        u.fixed_rows_mut::<3>(0).copy_from(&sol.displacement[i]);
+        u.fixed_rows_mut::<3>(3).copy_from(&sol.rotation[i]);
+        u.fixed_rows_mut::<3>(6).copy_from(&sol.displacement[j]);
+        u.fixed_rows_mut::<3>(9).copy_from(&sol.rotation[j]);
+        let f = ke * u;
+        residual[i] += f.fixed_rows::<6>(0);
+        residual[j] += f.fixed_rows::<6>(6);
+        scale_f = scale_f.max(f.fixed_rows::<3>(0).norm());
+    }
+    let l_mean = net.section.iter().map(|s| s.l0).sum::<f64>() / net.len() as f64;
+    for i in (0..n).filter(|&i| sol.unknown[i]) {
+        let r = residual[i];
+        assert!(
+            r.fixed_rows::<3>(0).norm() < 1e-8 * scale_f
+                && r.fixed_rows::<3>(3).norm() < 1e-8 * scale_f * l_mean,
+            "grain {i} not in equilibrium: {r:?} (largest beam force {scale_f})"
+        );
+    }
+    let delta = strain * c.height_m;
+    assert!(rel(sol.energy_j, 0.5 * sol.reaction_n * delta) < 1e-8);
+    // A Delaunay network of beams is softer than its cement.
+    let eb = config.material.beam_youngs_modulus_pa;
+    assert!(
+        sol.modulus_pa > 0.1 * eb && sol.modulus_pa < 1.2 * eb,
+        "E = {}",
+        sol.modulus_pa
+    );
+    // Linear: twice the strain, twice the reaction.
+    let twice = crackle::implicit::solve_compression(&c, 2.0 * strain).unwrap();
+    assert!(rel(twice.reaction_n, 2.0 * sol.reaction_n) < 1e-9);
+}
+
+/// The quasi-static limit of the explicit dynamics is the implicit solution: on a small
+/// sample at the paper's strain rate, the explicit modulus (fitted from the end of the ramp
+/// to the first break), the displacement field at half the predicted first-break strain,
+/// and the first break itself agree with the implicit ones within the tolerances of
+/// model.md §9's check (2 %, 5 %, 10 %).
+#[test]
+fn explicit_run_converges_to_the_implicit_solution() {
+    let text = "preset = \"small\"\n\
+        [sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
+        diameter_rmin = 40.0\nheight_rmin = 92.0\n";
+    let config = crackle::Config::resolve(Some(("tiny.toml", text)), &Default::default()).unwrap();
+    let (packing, _) = crackle::sample::sediment(&config, &mut crackle::progress::Silent);
+    let mut c = crackle::experiment::prepare(&packing, &config).unwrap();
+    let implicit = crackle::implicit::ImplicitCheck::new(&c, 0.5).unwrap();
+    let mut inner = crackle::compression::NoObserver;
+    let mut probe = crackle::implicit::ExplicitProbe::new(&mut inner, implicit.check_strain, true);
+    let record = c.run(&mut crackle::progress::Silent, &mut probe);
+    let check = implicit.compare(&c, &record.curve, &probe);
+    assert!(check.modulus_rel_diff < 0.02, "{check:?}");
+    assert!(check.displacement_rel_l2 < 0.05, "{check:?}");
+    assert!(check.first_break_rel_diff.abs() < 0.10, "{check:?}");
+}
