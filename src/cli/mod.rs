@@ -3,6 +3,7 @@
 
 mod analyze;
 mod bench;
+mod blueprint;
 mod check_elastic;
 mod export;
 mod progress;
@@ -36,6 +37,8 @@ enum Command {
     /// Check the elastic regime against the implicit quasi-static solution of the intact
     /// beam network (faer sparse Cholesky); writes DIR/elastic_check.json.
     CheckElastic(check_elastic::CheckElasticArgs),
+    /// Write the viewer layouts (Rerun blueprints) as `.rbl` files, by default into blueprints/.
+    Blueprint(blueprint::BlueprintArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
@@ -134,6 +137,7 @@ pub fn main() -> Result<()> {
         Command::Run(args) => run::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Blueprint(args) => blueprint::run(args),
         Command::CheckElastic(args) => check_elastic::run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {

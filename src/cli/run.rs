@@ -2,7 +2,7 @@
 //! writing the tables, `summary.json`, the implicit elastic check `elastic_check.json` and the
 //! recording into one directory.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::Result;
@@ -16,6 +16,59 @@ use crackle::telemetry::Telemetry;
 use super::Common;
 use super::progress::Reporter;
 
+/// Where the recording goes: Rerun's usual sink flags, with the file in the run's directory
+/// by default.
+#[derive(Debug, Args)]
+pub struct SinkArgs {
+    /// Write the recording to FILE instead of DIR/run.rrd.
+    #[arg(long, value_name = "FILE")]
+    save: Option<PathBuf>,
+    /// Do not write a recording file (`--connect` and `--stdout` still stream).
+    #[arg(long)]
+    no_recording: bool,
+    /// Also stream live to a running Rerun viewer [default URL: rerun+http://127.0.0.1:9876/proxy].
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    connect: Option<String>,
+    /// Also stream the recording to standard output (to pipe into `rerun -`).
+    #[arg(long, short = 'o')]
+    stdout: bool,
+}
+
+impl SinkArgs {
+    /// The recording stream with every sink asked for, or `None` if there is none.
+    fn open(&self, dir: &Path) -> Result<Option<rerun::RecordingStream>> {
+        use rerun::sink::{FileSink, GrpcSink, LogSink};
+        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+        if !self.no_recording {
+            let path = self.save.clone().unwrap_or_else(|| dir.join("run.rrd"));
+            let sink = FileSink::new(&path).map_err(|e| crackle::Error::Io {
+                path: path.clone(),
+                message: format!("cannot start the recording: {e}"),
+            })?;
+            sinks.push(Box::new(sink));
+        }
+        if let Some(url) = &self.connect {
+            let uri = url.parse().map_err(|e| {
+                crackle::Error::Setup(format!("--connect {url}: not a Rerun viewer URL ({e})"))
+            })?;
+            sinks.push(Box::new(GrpcSink::new(uri)));
+        }
+        if self.stdout {
+            let sink = FileSink::stdout().map_err(|e| crackle::Error::Io {
+                path: "<stdout>".into(),
+                message: format!("cannot stream the recording: {e}"),
+            })?;
+            sinks.push(Box::new(sink));
+        }
+        if sinks.is_empty() {
+            return Ok(None);
+        }
+        let rec = rerun::RecordingStreamBuilder::new(crackle::telemetry::blueprint::APPLICATION_ID)
+            .set_sinks(sinks)?;
+        Ok(Some(rec))
+    }
+}
+
 #[derive(Debug, Args)]
 pub struct RunArgs {
     #[command(flatten)]
@@ -26,9 +79,8 @@ pub struct RunArgs {
     /// Output directory (created if missing).
     #[arg(long, value_name = "DIR", default_value = "out/run")]
     out: PathBuf,
-    /// Do not write the recording DIR/run.rrd.
-    #[arg(long)]
-    no_recording: bool,
+    #[command(flatten)]
+    sinks: SinkArgs,
     /// Particle frames in the recording over a run to `compression.max_strain`.
     #[arg(long, default_value_t = 300)]
     frames: u64,
@@ -85,23 +137,18 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
         Some(check)
     };
-    let mut telemetry = if args.no_recording {
-        None
-    } else {
-        let path = args.out.join("run.rrd");
-        let rec = rerun::RecordingStreamBuilder::new("crackle")
-            .save(&path)
-            .map_err(|e| crackle::Error::Io {
-                path: path.clone(),
-                message: format!("cannot start the recording: {e}"),
-            })?;
-        Some(Telemetry::new(
-            rec,
-            &c,
-            args.frames,
-            config.bursts.tc_steps,
-            config.compression.max_strain,
-        )?)
+    let mut telemetry = match args.sinks.open(&args.out)? {
+        None => None,
+        Some(rec) => {
+            crackle::telemetry::blueprint::send_default(&rec)?;
+            Some(Telemetry::new(
+                rec,
+                &c,
+                args.frames,
+                config.bursts.tc_steps,
+                config.compression.max_strain,
+            )?)
+        }
     };
     if let (Some(t), Some(check)) = (telemetry.as_mut(), &implicit) {
         t.log_implicit(&c, check)?;

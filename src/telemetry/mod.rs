@@ -18,6 +18,9 @@
 //!
 //! docs/telemetry.md lists the entities and their units.
 
+pub mod blueprint;
+pub mod read;
+
 use rerun::RecordingStream;
 
 use crate::compression::{Compression, Observer, Role, StressPoint};

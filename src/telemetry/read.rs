@@ -1,0 +1,197 @@
+//! Reading crackle recordings back with Rerun's own reader (its chunk store), for
+//! `crackle compare` and the blueprint check: entity lists, scalar series on the `step`
+//! timeline, and a canonical form of a blueprint.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::{Path, PathBuf};
+
+use rerun::StoreKind;
+use rerun::dataframe::ChunkStoreConfig;
+use rerun::dataframe::external::arrow::array::{Array, Float64Array};
+use rerun::dataframe::external::arrow::util::display::{ArrayFormatter, FormatOptions};
+use rerun::dataframe::external::re_chunk_store::ChunkStore;
+
+use crate::Error;
+
+/// A recording (or blueprint) file, loaded.
+pub struct Recording {
+    path: PathBuf,
+    stores: Vec<(StoreKind, ChunkStore)>,
+}
+
+impl Recording {
+    /// Loads `path`; a missing, truncated-at-the-header or foreign file is a format error
+    /// naming the file.
+    pub fn open(path: &Path) -> Result<Self, Error> {
+        let mut file = std::fs::File::open(path).map_err(|e| Error::Io {
+            path: path.to_path_buf(),
+            message: format!("cannot open the recording: {e}"),
+        })?;
+        let stores =
+            ChunkStore::from_rrd_reader(&ChunkStoreConfig::DEFAULT, &mut file).map_err(|e| {
+                Error::Format {
+                    path: path.to_path_buf(),
+                    message: format!("not a readable Rerun recording: {}", e.root_cause()),
+                }
+            })?;
+        if stores.is_empty() {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                message: "not a Rerun recording (no store in it)".into(),
+            });
+        }
+        Ok(Recording {
+            path: path.to_path_buf(),
+            stores: stores
+                .into_iter()
+                .map(|(id, store)| (id.kind(), store))
+                .collect(),
+        })
+    }
+
+    /// The file it was read from.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    fn of_kind(&self, kind: StoreKind) -> impl Iterator<Item = &ChunkStore> {
+        self.stores
+            .iter()
+            .filter(move |(k, _)| *k == kind)
+            .map(|(_, s)| s)
+    }
+
+    /// The entity paths of the recording's data (not of its blueprint).
+    pub fn entities(&self) -> BTreeSet<String> {
+        self.of_kind(StoreKind::Recording)
+            .flat_map(|s| s.iter_physical_chunks())
+            .map(|c| c.entity_path().to_string())
+            .collect()
+    }
+
+    /// The scalar series logged at `entity` (e.g. `/curves/stress_mpa`), as `(step, value)`
+    /// sorted by step (the last value wins when a step was logged twice).
+    pub fn scalars(&self, entity: &str) -> Vec<(i64, f64)> {
+        let step = rerun::dataframe::TimelineName::from_static_str("step");
+        let mut series = BTreeMap::new();
+        for chunk in self
+            .of_kind(StoreKind::Recording)
+            .flat_map(|s| s.iter_physical_chunks())
+            .filter(|c| c.entity_path().to_string() == entity)
+        {
+            let Some(times) = chunk.timelines().get(&step) else {
+                continue;
+            };
+            let times = times.times_raw();
+            for column in chunk.components().0.values() {
+                if column.descriptor.component.as_str() != "Scalars:scalars" {
+                    continue;
+                }
+                let list = &column.list_array;
+                for (row, &t) in times.iter().enumerate().take(list.len()) {
+                    if list.is_null(row) {
+                        continue;
+                    }
+                    let values = list.value(row);
+                    if let Some(v) = values.as_any().downcast_ref::<Float64Array>()
+                        && !v.is_empty()
+                    {
+                        series.insert(t, v.value(0));
+                    }
+                }
+            }
+        }
+        series.into_iter().collect()
+    }
+
+    /// A canonical form of the blueprint stored in the file: one line per component value,
+    /// `entity | component | value`, with the random ids of containers and views replaced by
+    /// `<id>` (the root container's id bytes too), sorted. Two blueprints with the same layout give the same lines.
+    pub fn blueprint_signature(&self) -> Vec<String> {
+        let mut lines = Vec::new();
+        let options = FormatOptions::default();
+        for chunk in self
+            .of_kind(StoreKind::Blueprint)
+            .flat_map(|s| s.iter_physical_chunks())
+        {
+            let entity = mask_ids(&chunk.entity_path().to_string());
+            for column in chunk.components().0.values() {
+                let name = column.descriptor.component.as_str().to_string();
+                let list = &column.list_array;
+                for row in 0..list.len() {
+                    // The root container is referred to by its raw id bytes.
+                    let value = if name.ends_with(":root_container") {
+                        "<id>".to_string()
+                    } else if list.is_null(row) {
+                        "null".to_string()
+                    } else {
+                        let values = list.value(row);
+                        match ArrayFormatter::try_new(values.as_ref(), &options) {
+                            Ok(f) => (0..values.len())
+                                .map(|i| f.value(i).to_string())
+                                .collect::<Vec<_>>()
+                                .join(", "),
+                            Err(e) => format!("<unformattable: {e}>"),
+                        }
+                    };
+                    lines.push(format!("{entity} | {name} | {}", mask_ids(&value)));
+                }
+            }
+        }
+        lines.sort();
+        lines
+    }
+}
+
+/// Replaces every UUID (8-4-4-4-12 hexadecimal digits) in `text` by `<id>`.
+fn mask_ids(text: &str) -> String {
+    let bytes = text.as_bytes();
+    let groups = [8, 4, 4, 4, 12];
+    let len = 36;
+    let is_uuid = |s: &[u8]| {
+        let mut i = 0;
+        for (g, &n) in groups.iter().enumerate() {
+            if !s[i..i + n].iter().all(u8::is_ascii_hexdigit) {
+                return false;
+            }
+            i += n;
+            if g < 4 {
+                if s[i] != b'-' {
+                    return false;
+                }
+                i += 1;
+            }
+        }
+        true
+    };
+    let mut out = String::with_capacity(text.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if i + len <= bytes.len() && is_uuid(&bytes[i..i + len]) {
+            out.push_str("<id>");
+            i += len;
+        } else {
+            let c = text[i..].chars().next().expect("inside the string");
+            out.push(c);
+            i += c.len_utf8();
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::mask_ids;
+
+    #[test]
+    fn ids_are_masked_and_nothing_else() {
+        assert_eq!(
+            mask_ids("/container/67e55044-10b1-426f-9247-bb680e5fe0c8 | ξ 2.5"),
+            "/container/<id> | ξ 2.5"
+        );
+        assert_eq!(
+            mask_ids("67e55044-10b1-426f-9247"),
+            "67e55044-10b1-426f-9247"
+        );
+    }
+}
