@@ -15,8 +15,11 @@ use rerun::{RecordingStream, RecordingStreamBuilder, StoreKind};
 /// application).
 pub const APPLICATION_ID: &str = "crackle";
 
-/// The layouts crackle ships: file name in `blueprints/`, what it is for, and the layout.
-pub const LAYOUTS: [(&str, &str, fn() -> Blueprint); 2] = [
+/// A layout crackle ships: file name in `blueprints/`, what it is for, and the layout.
+pub type Layout = (&'static str, &'static str, fn() -> Blueprint);
+
+/// The layouts crackle ships.
+pub const LAYOUTS: [Layout; 2] = [
     (
         "run.rbl",
         "the default layout of a run: sample and breaks in 3D, stress–strain, damage, bursts, \
