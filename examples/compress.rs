@@ -37,13 +37,7 @@ fn main() -> anyhow::Result<()> {
 
     std::fs::create_dir_all(&out)?;
     let rec = rerun::RecordingStreamBuilder::new("crackle").save(out.join("run.rrd"))?;
-    let mut telemetry = Telemetry::new(
-        rec,
-        &compression,
-        200,
-        config.bursts.tc_steps,
-        config.compression.max_strain,
-    )?;
+    let mut telemetry = Telemetry::new(rec, &compression, 200, &config)?;
     let result = run(
         &mut compression,
         &packing,

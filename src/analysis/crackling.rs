@@ -138,8 +138,9 @@ fn mean(x: impl Iterator<Item = f64>) -> f64 {
     if n == 0 { f64::NAN } else { s / n as f64 }
 }
 
-/// Statistics of one group of bursts.
-fn window(
+/// Statistics of one group of bursts (a window of consecutive bursts or a strain bin), its
+/// exponent fitted with `cutoff`; `ξ` needs at least 10 bursts.
+pub fn window_stats(
     index: usize,
     group: &[BurstRecord],
     strain_range: (f64, f64),
@@ -216,6 +217,14 @@ fn binned_exponent(pairs: &[(f64, f64)]) -> (f64, f64) {
     fit_line(&xs, &ys, Some(&ws)).map_or((f64::NAN, f64::NAN), |f| (f.slope, f.slope_se))
 }
 
+/// The radii of the correlation integrals for a sample of diameter `d0` (m):
+/// `D0 · 10^{−3 + k/8}`, `k = 0..=27`.
+pub fn correlation_radii(d0: f64) -> Vec<f64> {
+    (0..=27)
+        .map(|k| d0 * 10f64.powf(-3.0 + k as f64 / 8.0))
+        .collect()
+}
+
 /// The statistics of `bursts` (in time order) and of the fragment masses `fragment_masses`
 /// (kg, by decreasing mass).
 pub fn crackling_stats(
@@ -262,7 +271,7 @@ pub fn crackling_stats(
         .enumerate()
         .map(|(k, g)| {
             let range = (g[0].strain, g[g.len() - 1].strain);
-            window(k, g, range, p, cutoff)
+            window_stats(k, g, range, p, cutoff)
         })
         .collect();
     let mut strain_bins = Vec::new();
@@ -279,7 +288,7 @@ pub fn crackling_stats(
                 .copied()
                 .collect();
             if !group.is_empty() {
-                strain_bins.push(window(strain_bins.len(), &group, (lo, hi), p, cutoff));
+                strain_bins.push(window_stats(strain_bins.len(), &group, (lo, hi), p, cutoff));
             }
         }
     }
@@ -325,9 +334,7 @@ pub fn crackling_stats(
         None
     };
     let m_star_fraction = fragments.map_or(f64::NAN, |f| f.cutoff / total);
-    let correlation_radii: Vec<f64> = (0..=27)
-        .map(|k| p.diameter_m * 10f64.powf(-3.0 + k as f64 / 8.0))
-        .collect();
+    let correlation_radii = correlation_radii(p.diameter_m);
     let correlation = full
         .iter()
         .map(|g| {

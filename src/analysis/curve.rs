@@ -35,11 +35,22 @@ pub fn read_curve(
     deviation: f64,
 ) -> CurveReading {
     let n = strain.len().min(stress.len());
+    if n == 0 {
+        return CurveReading {
+            peak_stress_pa: f64::NAN,
+            peak_strain: f64::NAN,
+            peak_index: 0,
+            youngs_modulus_pa: f64::NAN,
+            elastic_offset_strain: f64::NAN,
+            yield_strain: f64::NAN,
+            yield_stress_pa: f64::NAN,
+        };
+    }
     let peak_index = (0..n)
         .max_by(|&a, &b| stress[a].total_cmp(&stress[b]).then(b.cmp(&a)))
         .unwrap_or(0);
-    let peak = if n > 0 { stress[peak_index] } else { f64::NAN };
-    let peak_strain = if n > 0 { strain[peak_index] } else { f64::NAN };
+    let peak = stress[peak_index];
+    let peak_strain = strain[peak_index];
     // The rising branch up to the peak, from its first point above `fit_high σ_c` back to
     // the last point below `fit_low σ_c`: early start-up waves are left out.
     let upper = (0..=peak_index.min(n.saturating_sub(1)))
@@ -83,6 +94,12 @@ pub fn read_curve(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_empty_curve_reads_as_undefined() {
+        let r = read_curve(&[], &[], 0.1, 0.5, 0.02);
+        assert!(r.peak_stress_pa.is_nan() && r.youngs_modulus_pa.is_nan());
+    }
 
     #[test]
     fn a_linear_then_rounded_curve_gives_its_modulus_peak_and_yield() {

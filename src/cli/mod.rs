@@ -5,6 +5,7 @@ mod analyze;
 mod bench;
 mod blueprint;
 mod check_elastic;
+mod compare;
 mod export;
 mod progress;
 mod run;
@@ -39,6 +40,9 @@ enum Command {
     CheckElastic(check_elastic::CheckElasticArgs),
     /// Write the viewer layouts (Rerun blueprints) as `.rbl` files, by default into blueprints/.
     Blueprint(blueprint::BlueprintArgs),
+    /// Compare two recordings (e.g. of two crackle versions): σ(ε), peak, modulus, breaks,
+    /// bursts, ξ, entities. Exit 0 within tolerance, 1 beyond, 2 on unreadable input.
+    Compare(compare::CompareArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
@@ -139,6 +143,7 @@ pub fn main() -> Result<()> {
         Command::Bench(args) => bench::run(args),
         Command::Blueprint(args) => blueprint::run(args),
         Command::CheckElastic(args) => check_elastic::run(args),
+        Command::Compare(args) => compare::run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {
             let config = args.common.resolve()?;

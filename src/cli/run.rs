@@ -141,13 +141,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         None => None,
         Some(rec) => {
             crackle::telemetry::blueprint::send_default(&rec)?;
-            Some(Telemetry::new(
-                rec,
-                &c,
-                args.frames,
-                config.bursts.tc_steps,
-                config.compression.max_strain,
-            )?)
+            Some(Telemetry::new(rec, &c, args.frames, &config)?)
         }
     };
     if let (Some(t), Some(check)) = (telemetry.as_mut(), &implicit) {
@@ -179,7 +173,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             t.log_elastic_check(&c, check, at_check.as_ref())?;
         }
     }
-    if let Some(t) = &telemetry {
+    if let Some(t) = telemetry.as_mut() {
         t.finish(&c, &result)?;
     }
     if !args.quiet {

@@ -59,13 +59,13 @@ fn exponents() -> ContainerLike {
 }
 
 fn distances() -> ContainerLike {
-    TimeSeriesView::new("⟨Δr⟩/D0 and D2 per window")
+    TimeSeriesView::new("<Δr>/D0 and D2 per window")
         .with_contents(["/stats/mean_distance_d0", "/stats/d2_window"])
         .into()
 }
 
 fn waiting() -> ContainerLike {
-    TimeSeriesView::new("⟨t_w⟩ (s) per window")
+    TimeSeriesView::new("<t_w> (s) per window")
         .with_contents(["/stats/mean_waiting_time_s"])
         .into()
 }

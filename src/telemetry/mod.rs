@@ -1,31 +1,52 @@
 //! Live telemetry of a compression run to a Rerun recording: the outer ring, the only module
-//! that knows Rerun. It watches the run through [`Observer`] and logs as the run goes:
+//! that knows Rerun. It watches the run through [`Observer`] and logs as the run goes, on the
+//! timelines `step`, `time` (simulated seconds) and `microstrain` (the strain ε × 10⁶,
+//! rounded, so that every series can be read against the strain):
 //!
 //! - `sample/particles`: grain centres with their radii (radii and colours logged once,
 //!   static; positions every `frame_every` steps), the clamped layers in gold;
-//! - `sample/breaks`: each broken beam's midpoint at its break step, coloured by its burst
-//!   (bursts are numbered live with the same `t_c` rule as the burst table);
-//! - `curves/stress_mpa`, `curves/damage`, `curves/kinetic_energy_j`: the stress–strain
-//!   curve's columns, on the timelines `step` and `time` (simulated seconds), with the
-//!   strain logged as `curves/strain` so every series can be read against it;
-//! - `curves/implicit_stress_mpa`: the implicit quasi-static line `E_implicit ε` (while it
-//!   is within 1.5× the largest stress so far);
+//! - `sample/breaks/bNNNNNN`: the midpoints of the beams broken in burst NNNNNN, at their
+//!   break steps, in the burst's colour (one entity per burst, so that the 3D view keeps every
+//!   burst up to the time cursor); bursts are numbered live with the `t_c` rule of the burst
+//!   table;
+//! - `sample/burst_centres`: every closed burst's centre, radius growing as `Δ^{1/3}`,
+//!   coloured by its strain (blue early, yellow late);
+//! - `curves/stress_mpa`, `curves/damage`, `curves/strain`, `curves/kinetic_energy_j`: the
+//!   stress–strain curve's columns; `curves/implicit_stress_mpa`: the implicit quasi-static
+//!   line `E_implicit ε` (while it is within 1.5× the largest stress so far);
+//! - `bursts/size`, `bursts/moving_average_size`: each burst's size Δ when it closes, and the
+//!   mean over the last `bursts.moving_average` (50);
+//! - `stats/xi_window`, `stats/b_window`, `stats/mean_distance_d0`,
+//!   `stats/mean_waiting_time_s`, `stats/d2_window`: the statistics of each window of
+//!   `bursts.window` (200) consecutive bursts as it closes (ξ by maximum likelihood as a pure
+//!   power law: the pooled cutoff is only known at the end; `windows.csv` has the final
+//!   values), and `stats/correlation_integral`: that window's `C(r)` as a line in
+//!   (log10 r/D0, log10 C); at the end `stats/xi_all`, ξ of all events (final fit);
 //! - `elastic_check/implicit_displacement`, `elastic_check/explicit_displacement`: the
 //!   displacement fields of the elastic check at its strain, as magnified arrows;
-//! - `log`: notable moments (start, first break, peak, end) as text entries;
-//! - at the end, `fragments/reassembled`: the grains at their initial positions coloured by
-//!   the size of the fragment they belong to.
+//! - `log`: notable moments (start, implicit check, first break, and at the end yield, peak
+//!   and failure at their steps) as text entries;
+//! - at the end: `fragments/reassembled` (the grains at their initial positions coloured by
+//!   the size of their fragment), `fragments/mass_distribution` (fragments per logarithmic
+//!   mass bin) and `summary` (the run's and the packing's key numbers as a document).
 //!
-//! docs/telemetry.md lists the entities and their units.
+//! The default blueprint ([`blueprint`]) lays these out. docs/telemetry.md lists the entities
+//! and their units.
 
 pub mod blueprint;
+pub mod compare;
 pub mod read;
 
+use nalgebra::Vector3;
 use rerun::RecordingStream;
 
+use crate::Config;
+use crate::analysis::crackling::{BurstRecord, StatsParams, correlation_radii, window_stats};
+use crate::analysis::powerlaw::Cutoff;
+use crate::analysis::spatial::correlation_integral;
 use crate::compression::{Compression, Observer, Role, StressPoint};
 use crate::engine::BeamBreak;
-use crate::experiment::RunResult;
+use crate::experiment::{RunResult, stats_params};
 use crate::implicit::{ElasticCheck, ImplicitCheck};
 
 /// Errors of the recording (a sink that cannot be written).
@@ -47,13 +68,33 @@ fn burst_colour(id: u64) -> [u8; 3] {
     [(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8]
 }
 
+/// A burst still collecting breaks.
+struct OpenBurst {
+    id: u64,
+    first: u64,
+    last: u64,
+    energy_j: f64,
+    centre_sum: Vector3<f64>,
+    points: Vec<[f32; 3]>,
+}
+
 /// Streams a compression run to a recording.
 pub struct Telemetry {
     rec: RecordingStream,
     frame_every: u64,
     tc_steps: f64,
-    burst: u64,
-    last_break_step: Option<u64>,
+    params: StatsParams,
+    max_strain: f64,
+    dt: f64,
+    open: Option<OpenBurst>,
+    next_burst: u64,
+    /// The closed bursts, in order (the last one's waiting time is set when the next starts).
+    closed: Vec<BurstRecord>,
+    last_closed_step: Option<u64>,
+    /// Of the closed bursts: centres (m), radii and colours as logged.
+    centres: Vec<[f32; 3]>,
+    centre_radii: Vec<f32>,
+    centre_colours: Vec<rerun::Color>,
     first_break_logged: bool,
     break_radius: f32,
     implicit_modulus: Option<f64>,
@@ -62,14 +103,14 @@ pub struct Telemetry {
 }
 
 impl Telemetry {
-    /// Starts the recording of `run`: logs the static data (radii, layer colours) and the
-    /// first frame. `frames` is about how many particle frames a run to `max_strain` has.
+    /// Starts the recording of `run` with the settings of `config`: logs the static data
+    /// (radii, layer colours) and the first frame. `frames` is about how many particle frames
+    /// a run to `max_strain` has.
     pub fn new(
         rec: RecordingStream,
         run: &Compression,
         frames: u64,
-        tc_steps: f64,
-        max_strain: f64,
+        config: &Config,
     ) -> Result<Self, TelemetryError> {
         let b = &run.engine.bodies;
         let colours: Vec<rerun::Color> = run
@@ -86,13 +127,22 @@ impl Telemetry {
                 .with_radii(b.radius.iter().map(|&r| r as f32))
                 .with_colors(colours),
         )?;
+        let max_strain = config.compression.max_strain;
         let total_steps = (max_strain / run.strain_per_step).ceil() as u64;
         let t = Telemetry {
             rec,
             frame_every: (total_steps / frames.max(1)).max(1),
-            tc_steps,
-            burst: 0,
-            last_break_step: None,
+            tc_steps: config.bursts.tc_steps,
+            params: stats_params(config, run.engine.net.len(), run.diameter_m),
+            max_strain,
+            dt: run.engine.dt,
+            open: None,
+            next_burst: 0,
+            closed: Vec::new(),
+            last_closed_step: None,
+            centres: Vec::new(),
+            centre_radii: Vec::new(),
+            centre_colours: Vec::new(),
             first_break_logged: false,
             break_radius: 2.0 * b.radius.iter().cloned().fold(f64::INFINITY, f64::min) as f32,
             implicit_modulus: None,
@@ -114,10 +164,127 @@ impl Telemetry {
         Ok(t)
     }
 
-    fn set_time(&self, run: &Compression) {
-        self.rec.set_time_sequence("step", run.step_count() as i64);
+    /// Sets the timelines to step `step` of `run`.
+    fn set_time_at(&self, run: &Compression, step: u64) {
+        self.rec.set_time_sequence("step", step as i64);
         self.rec
-            .set_duration_secs("time", run.step_count() as f64 * run.engine.dt);
+            .set_duration_secs("time", step as f64 * run.engine.dt);
+        self.rec.set_time_sequence(
+            "microstrain",
+            (run.strain_at(step as f64) * 1e6).round() as i64,
+        );
+    }
+
+    fn set_time(&self, run: &Compression) {
+        self.set_time_at(run, run.step_count());
+    }
+
+    /// The colour of a strain: from blue (start) to yellow (`max_strain`).
+    fn strain_colour(&self, strain: f64) -> rerun::Color {
+        let t = (strain / self.max_strain).clamp(0.0, 1.0);
+        rerun::Color::from_rgb(
+            (40.0 + 215.0 * t) as u8,
+            (60.0 + 170.0 * t) as u8,
+            (200.0 * (1.0 - t) + 30.0) as u8,
+        )
+    }
+
+    /// Closes the open burst: its breaks stay visible as one entity, its centre joins the
+    /// burst centres, its size the size series; a full window logs its statistics.
+    fn close_burst(&mut self, run: &Compression) -> Result<(), TelemetryError> {
+        let Some(b) = self.open.take() else {
+            return Ok(());
+        };
+        self.set_time_at(run, b.last);
+        let size = b.points.len();
+        let c = burst_colour(b.id);
+        self.rec.log(
+            format!("sample/breaks/b{:06}", b.id),
+            &rerun::Points3D::new(b.points)
+                .with_radii([self.break_radius])
+                .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])]),
+        )?;
+        let mid = 0.5 * (b.first + b.last) as f64;
+        let strain = run.strain_at(mid);
+        let centre = b.centre_sum / size as f64;
+        self.closed.push(BurstRecord {
+            size,
+            strain,
+            energy_j: b.energy_j,
+            duration_s: (b.last - b.first) as f64 * self.dt,
+            waiting_time_s: f64::NAN,
+            position: [centre.x, centre.y, centre.z],
+        });
+        self.last_closed_step = Some(b.last);
+        self.centres
+            .push([centre.x as f32, centre.y as f32, centre.z as f32]);
+        self.centre_radii
+            .push(self.break_radius * (size as f32).cbrt());
+        self.centre_colours.push(self.strain_colour(strain));
+        // The cumulative set, re-logged less often as it grows (≈ 64 times per doubling), so
+        // that its cost stays linear in the number of bursts.
+        let n = self.centres.len();
+        if n.is_multiple_of(n.div_ceil(64)) {
+            self.log_centres()?;
+        }
+        self.rec
+            .log("bursts/size", &rerun::Scalars::new([size as f64]))?;
+        let m = self.params.moving_average;
+        if n >= m {
+            let mean = self.closed[n - m..]
+                .iter()
+                .map(|b| b.size as f64)
+                .sum::<f64>()
+                / m as f64;
+            self.rec
+                .log("bursts/moving_average_size", &rerun::Scalars::new([mean]))?;
+        }
+        let w = self.params.window;
+        if n.is_multiple_of(w) {
+            self.log_window(n / w - 1)?;
+        }
+        Ok(())
+    }
+
+    fn log_centres(&self) -> Result<(), TelemetryError> {
+        self.rec.log(
+            "sample/burst_centres",
+            &rerun::Points3D::new(self.centres.iter().copied())
+                .with_radii(self.centre_radii.iter().copied())
+                .with_colors(self.centre_colours.iter().copied()),
+        )
+    }
+
+    /// The statistics of window `k` of consecutive bursts, just closed.
+    fn log_window(&self, k: usize) -> Result<(), TelemetryError> {
+        let w = self.params.window;
+        let group = &self.closed[k * w..(k + 1) * w];
+        let range = (group[0].strain, group[w - 1].strain);
+        let stats = window_stats(k, group, range, &self.params, Cutoff::None);
+        for (path, v) in [
+            ("stats/xi_window", stats.xi),
+            ("stats/b_window", stats.b_value),
+            ("stats/mean_distance_d0", stats.mean_distance_d0),
+            ("stats/mean_waiting_time_s", stats.mean_waiting_time_s),
+            ("stats/d2_window", stats.d2),
+        ] {
+            if v.is_finite() {
+                self.rec.log(path, &rerun::Scalars::new([v]))?;
+            }
+        }
+        let d0 = self.params.diameter_m;
+        let radii = correlation_radii(d0);
+        let pos: Vec<Vector3<f64>> = group.iter().map(|b| Vector3::from(b.position)).collect();
+        let line: Vec<[f32; 2]> = radii
+            .iter()
+            .zip(correlation_integral(&pos, &radii))
+            .filter(|(_, c)| *c > 0.0)
+            .map(|(r, c)| [(r / d0).log10() as f32, c.log10() as f32])
+            .collect();
+        self.rec.log(
+            "stats/correlation_integral",
+            &rerun::LineStrips2D::new([line]).with_colors([rerun::Color::from_rgb(255, 170, 40)]),
+        )
     }
 
     fn log_particles(&self, run: &Compression) -> Result<(), TelemetryError> {
@@ -226,12 +393,38 @@ impl Telemetry {
         )
     }
 
-    /// Logs the end of the run: the notable moments and the reassembled sample coloured by
-    /// fragment size; then flushes.
-    pub fn finish(&self, run: &Compression, result: &RunResult) -> Result<(), TelemetryError> {
+    /// Logs the end of the run: the last burst, the notable moments at their steps, the
+    /// reassembled sample coloured by fragment size, the fragment mass distribution and the
+    /// summary; then flushes.
+    pub fn finish(&mut self, run: &Compression, result: &RunResult) -> Result<(), TelemetryError> {
+        self.close_burst(run)?;
+        self.log_centres()?;
+        let s = &result.summary;
+        let step_of = |strain: f64| {
+            result
+                .record
+                .curve
+                .iter()
+                .find(|p| p.strain >= strain)
+                .map(|p| p.step)
+        };
+        for (what, strain, stress) in [
+            ("yield", s.yield_strain, s.yield_stress_pa),
+            ("peak", s.peak_strain, s.peak_stress_pa),
+        ] {
+            if let Some(step) = strain.is_finite().then(|| step_of(strain)).flatten() {
+                self.set_time_at(run, step);
+                self.rec.log(
+                    "log",
+                    &rerun::TextLog::new(format!(
+                        "{what}: strain {strain:.5}, stress {:.2} MPa",
+                        stress * 1e-6
+                    )),
+                )?;
+            }
+        }
         self.set_time(run);
         self.log_particles(run)?;
-        let s = &result.summary;
         self.rec.log(
             "log",
             &rerun::TextLog::new(format!(
@@ -270,29 +463,138 @@ impl Telemetry {
                 .with_radii(run.engine.bodies.radius.iter().map(|&r| r as f32))
                 .with_colors(colours),
         )?;
+        self.rec.log(
+            "fragments/mass_distribution",
+            &rerun::BarChart::new(mass_histogram(
+                result.fragments.list.iter().map(|f| f.mass_fraction),
+            )),
+        )?;
+        if s.stats.xi_all.is_finite() {
+            self.rec
+                .log("stats/xi_all", &rerun::Scalars::new([s.stats.xi_all]))?;
+        }
+        self.rec.log(
+            "summary",
+            &rerun::TextDocument::from_markdown(summary_markdown(s)),
+        )?;
         // A flush that fails leaves what was written so far; the tables are already complete.
         let _ = self.rec.flush_blocking();
         Ok(())
     }
 }
 
+/// Fragments per bin of `log10(m/M)`, 4 bins per decade from the smallest fragment to the
+/// whole sample.
+fn mass_histogram(fractions: impl Iterator<Item = f64>) -> Vec<f64> {
+    let logs: Vec<f64> = fractions.filter(|f| *f > 0.0).map(f64::log10).collect();
+    let lo = logs.iter().cloned().fold(0.0, f64::min);
+    let bins = ((-lo * 4.0).ceil() as usize).max(1);
+    let mut counts = vec![0.0; bins];
+    for l in logs {
+        let k = (((l - lo) * 4.0) as usize).min(bins - 1);
+        counts[k] += 1.0;
+    }
+    counts
+}
+
+/// The summary document: the run's key numbers and the packing's.
+fn summary_markdown(s: &crate::experiment::Summary) -> String {
+    format!(
+        "# crackle {version} — seed {seed}, preset {preset}\n\n\
+         | quantity | value |\n|---|---|\n\
+         | grains / beams | {particles} / {beams} (coordination {coord:.2}) |\n\
+         | packing fraction | {phi:.3} |\n\
+         | sample D0 × H0 | {d:.3} mm × {h:.3} mm |\n\
+         | Young's modulus | {e:.2} GPa |\n\
+         | first break ε0 | {e0:.5} |\n\
+         | yield ε_Y, σ_Y | {ey:.5}, {sy:.2} MPa |\n\
+         | peak ε_c, σ_c | {ec:.5}, {sc:.2} MPa |\n\
+         | broken beams | {broken} ({damage:.1} %) |\n\
+         | bursts (largest) | {bursts} ({largest}) |\n\
+         | ξ all events | {xi:.3} ± {xise:.3} |\n\
+         | fragments (single grains) | {frags} ({singles}) |\n\
+         | largest fragments | {f1:.3}, {f2:.3} of the mass |\n\
+         | band angle, width | {angle:.1}°, {width:.1} diameters |\n\
+         | stop | {stop:?} at ε = {ef:.5} after {steps} steps |\n",
+        version = s.crackle_version,
+        seed = s.seed,
+        preset = s.preset,
+        particles = s.particles,
+        beams = s.beams,
+        coord = 2.0 * s.beams as f64 / s.particles.max(1) as f64,
+        phi = s.packing_fraction,
+        d = s.diameter_m * 1e3,
+        h = s.height_m * 1e3,
+        e = s.youngs_modulus_pa * 1e-9,
+        e0 = s.first_break_strain,
+        ey = s.yield_strain,
+        sy = s.yield_stress_pa * 1e-6,
+        ec = s.peak_strain,
+        sc = s.peak_stress_pa * 1e-6,
+        broken = s.broken_beams,
+        damage = 100.0 * s.final_damage,
+        bursts = s.bursts,
+        largest = s.largest_burst,
+        xi = s.stats.xi_all,
+        xise = s.stats.xi_all_se,
+        frags = s.fragments,
+        singles = s.single_grain_fragments,
+        f1 = s.largest_fragment_mass_fraction,
+        f2 = s.second_fragment_mass_fraction,
+        angle = s.band_angle_deg,
+        width = s.band_width_diameters,
+        stop = s.stop_reason,
+        ef = s.final_strain,
+        steps = s.steps,
+    )
+}
+
 impl Observer for Telemetry {
     fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) {
         let step = run.step_count();
+        // The same rule as the burst table: a gap of t_c or more ends a burst.
+        if self
+            .open
+            .as_ref()
+            .is_some_and(|b| (step - b.last) as f64 >= self.tc_steps)
+        {
+            let _ = self.close_burst(run);
+        }
         if !breaks.is_empty() {
             self.set_time(run);
-            // The same rule as the burst table: a gap of t_c or more starts a new burst.
-            if let Some(last) = self.last_break_step
-                && (step - last) as f64 >= self.tc_steps
-            {
-                self.burst += 1;
+            let open = match self.open.as_mut() {
+                Some(b) => b,
+                None => {
+                    if let (Some(last), Some(prev)) =
+                        (self.last_closed_step, self.closed.last_mut())
+                    {
+                        prev.waiting_time_s = (step - last) as f64 * self.dt;
+                    }
+                    self.next_burst += 1;
+                    self.open.insert(OpenBurst {
+                        id: self.next_burst - 1,
+                        first: step,
+                        last: step,
+                        energy_j: 0.0,
+                        centre_sum: Vector3::zeros(),
+                        points: Vec::new(),
+                    })
+                }
+            };
+            open.last = step;
+            let new: Vec<[f32; 3]> = breaks
+                .iter()
+                .map(|b| b.midpoint.map(|x| x as f32))
+                .collect();
+            for b in breaks {
+                open.energy_j += b.energy_j;
+                open.centre_sum += Vector3::from(b.midpoint);
             }
-            self.last_break_step = Some(step);
-            let c = burst_colour(self.burst);
-            let points = breaks.iter().map(|b| b.midpoint.map(|x| x as f32));
+            open.points.extend_from_slice(&new);
+            let c = burst_colour(open.id);
             let _ = self.rec.log(
-                "sample/breaks",
-                &rerun::Points3D::new(points)
+                format!("sample/breaks/b{:06}", open.id),
+                &rerun::Points3D::new(new)
                     .with_radii([self.break_radius])
                     .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])]),
             );

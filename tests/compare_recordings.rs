@@ -1,0 +1,102 @@
+//! `crackle compare` on recordings of real runs: the same seed twice (and on another thread
+//! count) compares equal with exit 0; another seed differs beyond tolerance with exit 1 and
+//! names the quantities; an unreadable file is exit 2 with one line; `--json` is an object
+//! with the documented keys.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+mod common;
+
+const TINY: &str = "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
+    diameter_rmin = 40.0\nheight_rmin = 92.0\n\
+    [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.008\n";
+
+fn crackle() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_crackle"))
+}
+
+fn tiny_run(dir: &Path, name: &str, seed: u64, threads: usize) -> PathBuf {
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let out = dir.join(name);
+    let status = crackle()
+        .args(["run", "--quiet", "--frames", "5", "--config"])
+        .arg(&cfg)
+        .args([
+            "--seed",
+            &seed.to_string(),
+            "--threads",
+            &threads.to_string(),
+        ])
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    out.join("run.rrd")
+}
+
+#[test]
+fn compare_tells_equal_from_different_runs() {
+    let dir = common::temp_dir("compare");
+    let a = tiny_run(&dir, "a", 1, 2);
+    let b = tiny_run(&dir, "b", 1, 1);
+    let c = tiny_run(&dir, "c", 2, 2);
+    let same = crackle().arg("compare").arg(&a).arg(&b).output().unwrap();
+    let text = String::from_utf8_lossy(&same.stdout);
+    assert_eq!(same.status.code(), Some(0), "{text}");
+    assert!(text.contains("within tolerance"), "{text}");
+
+    let other = crackle().arg("compare").arg(&a).arg(&c).output().unwrap();
+    let text = String::from_utf8_lossy(&other.stdout);
+    assert_eq!(other.status.code(), Some(1), "{text}");
+    assert!(
+        text.contains("BEYOND TOLERANCE") && text.contains("NO"),
+        "{text}"
+    );
+
+    // Loose enough tolerances accept the other seed's curve shape only if set so.
+    let json = crackle()
+        .arg("compare")
+        .arg(&a)
+        .arg(&c)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert_eq!(json.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    for key in [
+        "a",
+        "b",
+        "rows",
+        "only_in_a",
+        "only_in_b",
+        "tolerances",
+        "within_tolerance",
+    ] {
+        assert!(v.get(key).is_some(), "compare --json lacks `{key}`");
+    }
+    assert_eq!(v["within_tolerance"], serde_json::Value::Bool(false));
+    let peak = v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["quantity"] == "peak stress (MPa)")
+        .unwrap();
+    assert!(peak["a"].as_f64().unwrap() > 0.0);
+
+    // Unreadable input: exit 2, one line naming the file.
+    let junk = dir.join("junk.rrd");
+    std::fs::write(&junk, b"not a recording").unwrap();
+    let bad = crackle()
+        .arg("compare")
+        .arg(&a)
+        .arg(&junk)
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("junk.rrd"), "{err}");
+}
