@@ -573,3 +573,42 @@ pub fn read_fragment_masses(path: &Path) -> Result<Vec<f64>> {
         .map(|(i, r)| field::<f64>(path, FRAGMENTS_HEADER, r, i + 2, "mass_kg"))
         .collect()
 }
+
+/// Reads what the ensemble's pooling needs of a finished run in `dir` (its `summary.json`,
+/// `bursts.csv` and `fragments.csv`).
+pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| Error::Io {
+        path: path.clone(),
+        message: format!("cannot read: {e}"),
+    })?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Format {
+        path: path.clone(),
+        message: format!("not JSON: {e}"),
+    })?;
+    let number = |key: &str| -> Result<f64> {
+        match v.get(key) {
+            Some(serde_json::Value::Null) => Ok(f64::NAN),
+            Some(x) => x.as_f64().ok_or_else(|| Error::Format {
+                path: path.clone(),
+                message: format!("key `{key}`: expected a number"),
+            }),
+            None => Err(Error::Format {
+                path: path.clone(),
+                message: format!("key `{key}` missing"),
+            }),
+        }
+    };
+    Ok(crate::ensemble::SampleData {
+        seed: number("seed")? as u64,
+        bursts: read_bursts(&dir.join("bursts.csv"))?,
+        fragment_masses: read_fragment_masses(&dir.join("fragments.csv"))?,
+        beams: number("beams")? as usize,
+        diameter_m: number("diameter_m")?,
+        peak_strain: number("peak_strain")?,
+        peak_stress_pa: number("peak_stress_pa")?,
+        youngs_modulus_pa: number("youngs_modulus_pa")?,
+        xi_all: number("xi_all")?,
+        band_angle_deg: number("band_angle_deg")?,
+    })
+}

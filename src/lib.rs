@@ -16,6 +16,7 @@ pub mod compression;
 pub mod config;
 pub mod contacts;
 pub mod engine;
+pub mod ensemble;
 pub mod error;
 pub mod experiment;
 pub mod implicit;

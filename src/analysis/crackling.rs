@@ -217,6 +217,82 @@ fn binned_exponent(pairs: &[(f64, f64)]) -> (f64, f64) {
     fit_line(&xs, &ys, Some(&ws)).map_or((f64::NAN, f64::NAN), |f| (f.slope, f.slope_se))
 }
 
+/// `p(m) ∝ m^{−τ} exp(−(m/m*)^μ)` on the intermediate fragment masses `masses` (the two
+/// residues left out by the caller), by continuous maximum likelihood over their range;
+/// `None` with fewer than 10.
+pub fn fit_fragment_masses(masses: &[f64]) -> Option<PowerLawFit> {
+    if masses.len() < 10 {
+        return None;
+    }
+    let lo = masses.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = masses.iter().cloned().fold(0.0, f64::max);
+    fit(
+        masses,
+        Domain::Continuous {
+            x_min: lo,
+            x_max: hi,
+        },
+        Cutoff::Fitted {
+            c_min: C_MIN,
+            c_max: 4.0,
+        },
+    )
+}
+
+/// The all-event burst-size fits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SizeFits {
+    /// With a fitted cutoff.
+    pub all: Option<PowerLawFit>,
+    /// As a pure power law.
+    pub all_pure: Option<PowerLawFit>,
+    /// The cutoff the windows use: the fitted one only when the likelihood-ratio test finds
+    /// it (p < 0.05).
+    pub window_cutoff: Cutoff,
+    /// Its name: `"pooled"` or `"pure_power_law"`.
+    pub window_cutoff_name: &'static str,
+    /// The likelihood-ratio statistic and p-value of the cutoff.
+    pub lr: (f64, f64),
+}
+
+/// The all-event burst-size fits of `sizes` on `1..=beams`.
+pub fn fit_sizes(sizes: &[f64], beams: usize) -> SizeFits {
+    let domain = Domain::Discrete {
+        x_min: 1,
+        x_max: beams.max(2) as u64,
+    };
+    let all = fit(
+        sizes,
+        domain,
+        Cutoff::Fitted {
+            c_min: C_MIN,
+            c_max: C_MAX,
+        },
+    );
+    let all_pure = fit(sizes, domain, Cutoff::None);
+    let lr = match (&all_pure, &all) {
+        (Some(a), Some(b)) => likelihood_ratio(a, b),
+        _ => (f64::NAN, f64::NAN),
+    };
+    let (cutoff, name) = match all {
+        Some(f) if f.lambda > 0.0 && lr.1 < 0.05 => (
+            Cutoff::Fixed {
+                lambda: f.lambda,
+                c: f.stretch,
+            },
+            "pooled",
+        ),
+        _ => (Cutoff::None, "pure_power_law"),
+    };
+    SizeFits {
+        all,
+        all_pure,
+        window_cutoff: cutoff,
+        window_cutoff_name: name,
+        lr,
+    }
+}
+
 /// The radii of the correlation integrals for a sample of diameter `d0` (m):
 /// `D0 · 10^{−3 + k/8}`, `k = 0..=27`.
 pub fn correlation_radii(d0: f64) -> Vec<f64> {
@@ -233,34 +309,13 @@ pub fn crackling_stats(
     p: &StatsParams,
 ) -> CracklingStats {
     let sizes: Vec<f64> = bursts.iter().map(|b| b.size as f64).collect();
-    let domain = Domain::Discrete {
-        x_min: 1,
-        x_max: p.beams.max(2) as u64,
-    };
-    let all = fit(
-        &sizes,
-        domain,
-        Cutoff::Fitted {
-            c_min: C_MIN,
-            c_max: C_MAX,
-        },
-    );
-    let all_pure = fit(&sizes, domain, Cutoff::None);
-    let (lr_statistic, lr_p_value) = match (&all_pure, &all) {
-        (Some(a), Some(b)) => likelihood_ratio(a, b),
-        _ => (f64::NAN, f64::NAN),
-    };
-    // The windows keep the pooled cutoff only when the likelihood ratio says it is there.
-    let (cutoff, window_cutoff) = match all {
-        Some(f) if f.lambda > 0.0 && lr_p_value < 0.05 => (
-            Cutoff::Fixed {
-                lambda: f.lambda,
-                c: f.stretch,
-            },
-            "pooled",
-        ),
-        _ => (Cutoff::None, "pure_power_law"),
-    };
+    let SizeFits {
+        all,
+        all_pure,
+        window_cutoff: cutoff,
+        window_cutoff_name: window_cutoff,
+        lr: (lr_statistic, lr_p_value),
+    } = fit_sizes(&sizes, p.beams);
     // Full windows only: a last partial window is dropped.
     let full: Vec<&[BurstRecord]> = bursts
         .chunks(p.window.max(1))
@@ -316,23 +371,7 @@ pub fn crackling_stats(
         .collect();
     let total: f64 = fragment_masses.iter().sum();
     let intermediate: Vec<f64> = fragment_masses.iter().skip(2).cloned().collect();
-    let fragments = if intermediate.len() >= 10 {
-        let lo = intermediate.iter().cloned().fold(f64::INFINITY, f64::min);
-        let hi = intermediate.iter().cloned().fold(0.0, f64::max);
-        fit(
-            &intermediate,
-            Domain::Continuous {
-                x_min: lo,
-                x_max: hi,
-            },
-            Cutoff::Fitted {
-                c_min: C_MIN,
-                c_max: 4.0,
-            },
-        )
-    } else {
-        None
-    };
+    let fragments = fit_fragment_masses(&intermediate);
     let m_star_fraction = fragments.map_or(f64::NAN, |f| f.cutoff / total);
     let correlation_radii = correlation_radii(p.diameter_m);
     let correlation = full

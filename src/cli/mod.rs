@@ -6,6 +6,7 @@ mod bench;
 mod blueprint;
 mod check_elastic;
 mod compare;
+mod ensemble;
 mod export;
 mod progress;
 mod run;
@@ -43,6 +44,12 @@ enum Command {
     /// Compare two recordings (e.g. of two crackle versions): σ(ε), peak, modulus, breaks,
     /// bursts, ξ, entities. Exit 0 within tolerance, 1 beyond, 2 on unreadable input.
     Compare(compare::CompareArgs),
+    /// Run many samples (seeds S, S+1, …), one per core, into DIR/sample-XXXX/; resumes
+    /// where it stopped; --shard I/K for a cluster's array job.
+    Ensemble(ensemble::EnsembleArgs),
+    /// Pool the finished samples of an ensemble as the paper does (windows, strain bins,
+    /// fragments); writes DIR/aggregate.json, tables and DIR/aggregate.rrd.
+    Aggregate(ensemble::AggregateArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
@@ -144,6 +151,8 @@ pub fn main() -> Result<()> {
         Command::Blueprint(args) => blueprint::run(args),
         Command::CheckElastic(args) => check_elastic::run(args),
         Command::Compare(args) => compare::run(args),
+        Command::Ensemble(args) => ensemble::run(args),
+        Command::Aggregate(args) => ensemble::aggregate_run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {
             let config = args.common.resolve()?;

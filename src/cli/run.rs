@@ -7,9 +7,13 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
-use crackle::compression::NoObserver;
+use crackle::Config;
+use crackle::compression::{Compression, NoObserver};
+use crackle::experiment::Summary;
 use crackle::implicit::{ExplicitProbe, ImplicitCheck};
 use crackle::io::{prepare_out_dir, read_packing, write_json, write_run};
+use crackle::progress::Progress;
+use crackle::sample::Packing;
 use crackle::sample::sediment;
 use crackle::telemetry::Telemetry;
 
@@ -36,7 +40,7 @@ pub struct SinkArgs {
 
 impl SinkArgs {
     /// The recording stream with every sink asked for, or `None` if there is none.
-    fn open(&self, dir: &Path) -> Result<Option<rerun::RecordingStream>> {
+    pub(super) fn open(&self, dir: &Path) -> Result<Option<rerun::RecordingStream>> {
         use rerun::sink::{FileSink, GrpcSink, LogSink};
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         if !self.no_recording {
@@ -112,72 +116,23 @@ pub fn run(args: RunArgs) -> Result<()> {
             return Err(e.into());
         }
     };
+    let options = RunOptions {
+        frames: args.frames,
+        elastic_check: !args.no_elastic_check,
+        quiet: args.quiet,
+        label: "run".into(),
+    };
+    let rec = args.sinks.open(&args.out)?;
+    let s = compress(
+        &config,
+        &packing,
+        compression,
+        &args.out,
+        rec,
+        &options,
+        &mut reporter,
+    )?;
     if !args.quiet {
-        eprintln!(
-            "run: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
-            packing.len(),
-            compression.engine.net.len(),
-            compression.engine.dt,
-            compression.v0
-        );
-    }
-    let mut c = compression;
-    let implicit = if args.no_elastic_check {
-        None
-    } else {
-        let check = ImplicitCheck::new(&c, config.compression.elastic_check_fraction)?;
-        if !args.quiet {
-            eprintln!(
-                "run: implicit check: E = {:.3} GPa, first break predicted at ε = {:.6} ({} unknowns, factorised in {:.2} s)",
-                check.solution.modulus_pa * 1e-9,
-                check.predicted.map_or(f64::NAN, |p| p.0),
-                check.solution.dofs,
-                check.solution.factor_secs
-            );
-        }
-        Some(check)
-    };
-    let mut telemetry = match args.sinks.open(&args.out)? {
-        None => None,
-        Some(rec) => {
-            crackle::telemetry::blueprint::send_default(&rec)?;
-            Some(Telemetry::new(rec, &c, args.frames, &config)?)
-        }
-    };
-    if let (Some(t), Some(check)) = (telemetry.as_mut(), &implicit) {
-        t.log_implicit(&c, check)?;
-    }
-    let mut no_observer = NoObserver;
-    let observer: &mut dyn crackle::compression::Observer = match telemetry.as_mut() {
-        Some(t) => t,
-        None => &mut no_observer,
-    };
-    let (result, check) = match &implicit {
-        Some(k) => {
-            let mut probe = ExplicitProbe::new(observer, k.check_strain, false);
-            let r = crackle::experiment::run(&mut c, &packing, &config, &mut reporter, &mut probe);
-            let check = k
-                .compare(&c, &r.record.curve, &probe)
-                .with_curve_modulus(r.summary.youngs_modulus_pa);
-            (r, Some((check, probe.at_check)))
-        }
-        None => (
-            crackle::experiment::run(&mut c, &packing, &config, &mut reporter, observer),
-            None,
-        ),
-    };
-    write_run(&args.out, &result, &c)?;
-    if let Some((check, at_check)) = &check {
-        write_json(&args.out.join("elastic_check.json"), check)?;
-        if let Some(t) = &telemetry {
-            t.log_elastic_check(&c, check, at_check.as_ref())?;
-        }
-    }
-    if let Some(t) = telemetry.as_mut() {
-        t.finish(&c, &result)?;
-    }
-    if !args.quiet {
-        let s = &result.summary;
         eprintln!(
             "run: {} steps, peak {:.2} MPa at ε = {:.5}, E = {:.2} GPa, {} beams broken in {} bursts (largest {}), {} fragments; {:.1} s -> {}",
             s.steps,
@@ -193,4 +148,96 @@ pub fn run(args: RunArgs) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// How [`compress`] runs.
+pub(super) struct RunOptions {
+    /// Particle frames of the recording.
+    pub frames: u64,
+    /// Whether to do the implicit elastic check.
+    pub elastic_check: bool,
+    /// No progress lines.
+    pub quiet: bool,
+    /// Prefix of the progress lines.
+    pub label: String,
+}
+
+/// Compresses `packing` (set up as `compression`) with `config`: the implicit check, the
+/// recording to `rec` with the default blueprint, the run, and every table, `summary.json`
+/// and `elastic_check.json` into `out`.
+pub(super) fn compress(
+    config: &Config,
+    packing: &Packing,
+    compression: Compression,
+    out: &Path,
+    rec: Option<rerun::RecordingStream>,
+    options: &RunOptions,
+    reporter: &mut dyn Progress,
+) -> Result<Summary> {
+    let label = &options.label;
+    if !options.quiet {
+        eprintln!(
+            "{label}: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
+            packing.len(),
+            compression.engine.net.len(),
+            compression.engine.dt,
+            compression.v0
+        );
+    }
+    let mut c = compression;
+    let implicit = if options.elastic_check {
+        let check = ImplicitCheck::new(&c, config.compression.elastic_check_fraction)?;
+        if !options.quiet {
+            eprintln!(
+                "{label}: implicit check: E = {:.3} GPa, first break predicted at ε = {:.6} ({} unknowns, factorised in {:.2} s)",
+                check.solution.modulus_pa * 1e-9,
+                check.predicted.map_or(f64::NAN, |p| p.0),
+                check.solution.dofs,
+                check.solution.factor_secs
+            );
+        }
+        Some(check)
+    } else {
+        None
+    };
+    let mut telemetry = match rec {
+        None => None,
+        Some(rec) => {
+            crackle::telemetry::blueprint::send_default(&rec)?;
+            Some(Telemetry::new(rec, &c, options.frames, config)?)
+        }
+    };
+    if let (Some(t), Some(check)) = (telemetry.as_mut(), &implicit) {
+        t.log_implicit(&c, check)?;
+    }
+    let mut no_observer = NoObserver;
+    let observer: &mut dyn crackle::compression::Observer = match telemetry.as_mut() {
+        Some(t) => t,
+        None => &mut no_observer,
+    };
+    let (result, check) = match &implicit {
+        Some(k) => {
+            let mut probe = ExplicitProbe::new(observer, k.check_strain, false);
+            let r = crackle::experiment::run(&mut c, packing, config, reporter, &mut probe);
+            let check = k
+                .compare(&c, &r.record.curve, &probe)
+                .with_curve_modulus(r.summary.youngs_modulus_pa);
+            (r, Some((check, probe.at_check)))
+        }
+        None => (
+            crackle::experiment::run(&mut c, packing, config, reporter, observer),
+            None,
+        ),
+    };
+    write_run(out, &result, &c)?;
+    if let Some((check, at_check)) = &check {
+        write_json(&out.join("elastic_check.json"), check)?;
+        if let Some(t) = &telemetry {
+            t.log_elastic_check(&c, check, at_check.as_ref())?;
+        }
+    }
+    if let Some(t) = telemetry.as_mut() {
+        t.finish(&c, &result)?;
+    }
+    Ok(result.summary)
 }

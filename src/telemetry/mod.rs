@@ -33,6 +33,7 @@
 //! The default blueprint ([`blueprint`]) lays these out. docs/telemetry.md lists the entities
 //! and their units.
 
+pub mod aggregate;
 pub mod blueprint;
 pub mod compare;
 pub mod read;

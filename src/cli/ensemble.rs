@@ -1,0 +1,437 @@
+//! `crackle ensemble`: many samples (seeds `S, S+1, …`), one per core, each a full
+//! `crackle run` into `DIR/sample-XXXX/`, resumable and shardable; `crackle aggregate`: the
+//! paper's pooled statistics of the finished samples (docs/ensembles.md).
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use crackle::Config;
+use crackle::ensemble::{Aggregate, Shard, aggregate, members, sample_dir_name};
+use crackle::io::{prepare_out_dir, read_sample_data, write_atomic, write_json};
+use crackle::progress::Silent;
+use crackle::sample::sediment;
+use serde::{Deserialize, Serialize};
+
+use super::Common;
+use super::run::{RunOptions, compress};
+
+#[derive(Debug, Args)]
+pub struct EnsembleArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Samples in the ensemble.
+    #[arg(long)]
+    samples: usize,
+    /// Seed of sample 0 (sample k has seed S + k) [default: the configuration's seed, 1].
+    #[arg(long, value_name = "S")]
+    first_seed: Option<u64>,
+    /// Run only every K-th sample, starting at I (I/K, e.g. 0/4; for a cluster's array job).
+    #[arg(long, value_name = "I/K")]
+    shard: Option<Shard>,
+    /// Samples run at once [default: one per core, or --threads].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Ensemble directory (created if missing; an existing one is resumed).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Do not write each sample's recording.
+    #[arg(long)]
+    no_recording: bool,
+    /// Particle frames in each sample's recording.
+    #[arg(long, default_value_t = 100)]
+    frames: u64,
+    /// Skip the implicit elastic check of each sample.
+    #[arg(long)]
+    no_elastic_check: bool,
+    /// No progress lines.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// `DIR/ensemble.json`: what every sample of the directory shares.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct EnsembleFile {
+    crackle_version: String,
+    first_seed: u64,
+    /// The resolved configuration of sample 0 (seed and threads aside), as TOML.
+    config: String,
+}
+
+/// A sample's completion marker, written after everything else of it.
+#[derive(Debug, Clone, Serialize)]
+struct Done {
+    seed: u64,
+    wall_secs: f64,
+}
+
+const DONE: &str = "done.json";
+
+/// The configuration every sample shares, as text that does not depend on seed or threads.
+fn shared_config(config: &Config) -> String {
+    let mut c = config.clone();
+    c.seed = 0;
+    c.threads = 0;
+    c.to_toml()
+}
+
+pub fn run(args: EnsembleArgs) -> Result<()> {
+    let config = args.common.resolve()?;
+    if args.samples == 0 {
+        return Err(
+            crackle::Error::Setup("--samples 0: expected at least one sample".into()).into(),
+        );
+    }
+    let first_seed = args.first_seed.unwrap_or(config.seed);
+    prepare_out_dir(&args.out)?;
+    let manifest = EnsembleFile {
+        crackle_version: env!("CARGO_PKG_VERSION").into(),
+        first_seed,
+        config: shared_config(&config),
+    };
+    let manifest_path = args.out.join("ensemble.json");
+    if manifest_path.exists() {
+        let text = std::fs::read_to_string(&manifest_path).map_err(|e| crackle::Error::Io {
+            path: manifest_path.clone(),
+            message: format!("cannot read: {e}"),
+        })?;
+        let old: EnsembleFile =
+            serde_json::from_str(&text).map_err(|e| crackle::Error::Format {
+                path: manifest_path.clone(),
+                message: format!("not an ensemble manifest: {e}"),
+            })?;
+        if old.first_seed != manifest.first_seed || old.config != manifest.config {
+            return Err(crackle::Error::Setup(format!(
+                "{} holds an ensemble with other parameters (first seed {}, or another \
+                 configuration); use another --out or the same settings",
+                args.out.display(),
+                old.first_seed
+            ))
+            .into());
+        }
+    } else {
+        write_json(&manifest_path, &manifest)?;
+    }
+    let todo: Vec<(usize, u64)> = members(args.samples, first_seed, args.shard)
+        .into_iter()
+        .filter(|(k, _)| !args.out.join(sample_dir_name(*k)).join(DONE).exists())
+        .collect();
+    let total = members(args.samples, first_seed, args.shard).len();
+    let jobs = args
+        .jobs
+        .unwrap_or(if config.threads == 0 {
+            std::thread::available_parallelism().map_or(1, |n| n.get())
+        } else {
+            config.threads
+        })
+        .clamp(1, todo.len().max(1));
+    if !args.quiet {
+        eprintln!(
+            "ensemble: {} samples in {}{}, {} already done, {} to run, {} at a time",
+            total,
+            args.out.display(),
+            args.shard.map_or(String::new(), |s| format!(
+                " (shard {}/{})",
+                s.index, s.count
+            )),
+            total - todo.len(),
+            todo.len(),
+            jobs
+        );
+    }
+    let started = Instant::now();
+    let next = AtomicUsize::new(0);
+    let finished = AtomicUsize::new(total - todo.len());
+    let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    std::thread::scope(|scope| {
+        for _ in 0..jobs {
+            scope.spawn(|| {
+                // One sample per core: each worker's sample runs on a pool of one thread.
+                let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                    Ok(p) => p,
+                    Err(e) => {
+                        failures.lock().unwrap().push(format!("thread pool: {e}"));
+                        return;
+                    }
+                };
+                loop {
+                    let i = next.fetch_add(1, Ordering::SeqCst);
+                    let Some(&(k, seed)) = todo.get(i) else { break };
+                    let dir = args.out.join(sample_dir_name(k));
+                    let t = Instant::now();
+                    let outcome = pool.install(|| run_sample(&config, seed, &dir, &args));
+                    let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
+                    match outcome {
+                        Ok(line) => {
+                            if !args.quiet {
+                                eprintln!(
+                                    "ensemble: {} (seed {seed}) done in {:.0} s: {line} [{done}/{total}, {:.0} s]",
+                                    sample_dir_name(k),
+                                    t.elapsed().as_secs_f64(),
+                                    started.elapsed().as_secs_f64()
+                                );
+                            }
+                        }
+                        Err(e) => {
+                            let msg = format!("{} (seed {seed}): {e:#}", sample_dir_name(k));
+                            eprintln!("ensemble: {msg}");
+                            failures.lock().unwrap().push(msg);
+                        }
+                    }
+                }
+            });
+        }
+    });
+    let failures = failures.into_inner().unwrap();
+    if !failures.is_empty() {
+        anyhow::bail!(
+            "{} of {} samples failed (first: {}); rerun the same command to retry them",
+            failures.len(),
+            todo.len(),
+            failures[0]
+        );
+    }
+    if !args.quiet {
+        eprintln!(
+            "ensemble: {total} samples done in {:.1} s -> {} (pool them with `crackle aggregate {}`)",
+            started.elapsed().as_secs_f64(),
+            args.out.display(),
+            args.out.display()
+        );
+    }
+    Ok(())
+}
+
+/// One sample, from scratch (a half-finished directory is cleared first).
+fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Result<String> {
+    let t = Instant::now();
+    if dir.exists() {
+        std::fs::remove_dir_all(dir).map_err(|e| crackle::Error::Io {
+            path: dir.to_path_buf(),
+            message: format!("cannot clear the half-finished sample: {e}"),
+        })?;
+    }
+    prepare_out_dir(dir)?;
+    let mut config = config.clone();
+    config.seed = seed;
+    config.threads = 1;
+    let (packing, report) = sediment(&config, &mut Silent);
+    let stats = crackle::sample::packing_stats(&packing, &config);
+    let meta = crackle::io::PackingMeta {
+        crackle_version: env!("CARGO_PKG_VERSION"),
+        seed,
+        preset: config.preset.name(),
+        r_min_m: packing.r_min_m,
+        diameter_m: packing.diameter_m,
+        height_m: packing.height_m,
+        sigma_r: config.sample.sigma_r,
+        wall_secs: t.elapsed().as_secs_f64(),
+        stats: &stats,
+        sedimentation: &report,
+    };
+    crackle::io::write_packing(dir, &packing, &meta)?;
+    let compression = crackle::experiment::prepare(&packing, &config)?;
+    let rec = if args.no_recording {
+        None
+    } else {
+        let path = dir.join("run.rrd");
+        let sink = rerun::sink::FileSink::new(&path).map_err(|e| crackle::Error::Io {
+            path: path.clone(),
+            message: format!("cannot start the recording: {e}"),
+        })?;
+        Some(
+            rerun::RecordingStreamBuilder::new(crackle::telemetry::blueprint::APPLICATION_ID)
+                .set_sinks(vec![Box::new(sink) as Box<dyn rerun::sink::LogSink>])?,
+        )
+    };
+    let options = RunOptions {
+        frames: args.frames,
+        elastic_check: !args.no_elastic_check,
+        quiet: true,
+        label: sample_dir_name(0),
+    };
+    let s = compress(
+        &config,
+        &packing,
+        compression,
+        dir,
+        rec,
+        &options,
+        &mut Silent,
+    )?;
+    write_json(
+        &dir.join(DONE),
+        &Done {
+            seed,
+            wall_secs: t.elapsed().as_secs_f64(),
+        },
+    )?;
+    Ok(format!(
+        "peak {:.1} MPa at ε = {:.5}, {} bursts (largest {}), ξ = {:.2}",
+        s.peak_stress_pa * 1e-6,
+        s.peak_strain,
+        s.bursts,
+        s.largest_burst,
+        s.stats.xi_all
+    ))
+}
+
+#[derive(Debug, Args)]
+pub struct AggregateArgs {
+    #[command(flatten)]
+    common: Common,
+    /// The ensemble directory (of `crackle ensemble`).
+    dir: PathBuf,
+    /// Width of the bins of ε/ε_c.
+    #[arg(long, default_value_t = 0.1)]
+    ratio_bin: f64,
+    /// Do not write DIR/aggregate.rrd.
+    #[arg(long)]
+    no_recording: bool,
+    /// No summary lines.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
+    let config = args.common.resolve()?;
+    if !(args.ratio_bin > 0.0 && args.ratio_bin.is_finite()) {
+        return Err(crackle::Error::Setup(format!(
+            "--ratio-bin {}: expected a number > 0",
+            args.ratio_bin
+        ))
+        .into());
+    }
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&args.dir)
+        .map_err(|e| crackle::Error::Io {
+            path: args.dir.clone(),
+            message: format!("cannot read the ensemble directory: {e}"),
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with("sample-"))
+                && p.join(DONE).exists()
+        })
+        .collect();
+    dirs.sort();
+    if dirs.is_empty() {
+        return Err(crackle::Error::Setup(format!(
+            "{}: no finished sample (sample-XXXX/{DONE}) to aggregate",
+            args.dir.display()
+        ))
+        .into());
+    }
+    let samples = dirs
+        .iter()
+        .map(|d| read_sample_data(d))
+        .collect::<Result<Vec<_>, _>>()?;
+    let agg = aggregate(&samples, config.bursts.window, args.ratio_bin)?;
+    write_json(&args.dir.join("aggregate.json"), &agg)?;
+    write_atomic(
+        &args.dir.join("aggregate_windows.csv"),
+        groups_csv(&agg.windows).as_bytes(),
+    )?;
+    write_atomic(
+        &args.dir.join("aggregate_strain_bins.csv"),
+        groups_csv(&agg.strain_bins).as_bytes(),
+    )?;
+    if !args.no_recording {
+        let path = args.dir.join("aggregate.rrd");
+        let rec = rerun::RecordingStreamBuilder::new(crackle::telemetry::blueprint::APPLICATION_ID)
+            .save(&path)
+            .map_err(|e| crackle::Error::Io {
+                path: path.clone(),
+                message: format!("cannot start the recording: {e}"),
+            })?;
+        crackle::telemetry::aggregate::log_aggregate(&rec, &agg)?;
+    }
+    if !args.quiet {
+        print!("{}", describe(&agg));
+    }
+    Ok(())
+}
+
+/// Header of `aggregate_windows.csv` and `aggregate_strain_bins.csv`.
+pub const GROUPS_HEADER: &str = "index,samples,events,strain_ratio_lo,strain_ratio_hi,xi_pooled,xi_pooled_se,xi_mean,xi_se,mean_distance_d0,mean_distance_d0_se,mean_waiting_time_s,mean_waiting_time_s_se,d2_mean,d2_se,strain_ratio_mean";
+
+fn groups_csv(groups: &[crackle::ensemble::PooledGroup]) -> String {
+    let mut s = format!("{GROUPS_HEADER}\n");
+    let f = |x: f64| {
+        if x.is_finite() {
+            format!("{x}")
+        } else {
+            String::new()
+        }
+    };
+    for g in groups {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            g.index,
+            g.samples,
+            g.events,
+            f(g.strain_ratio_lo),
+            f(g.strain_ratio_hi),
+            f(g.xi_pooled),
+            f(g.xi_pooled_se),
+            f(g.xi.mean),
+            f(g.xi.se),
+            f(g.mean_distance_d0.mean),
+            f(g.mean_distance_d0.se),
+            f(g.mean_waiting_time_s.mean),
+            f(g.mean_waiting_time_s.se),
+            f(g.d2.mean),
+            f(g.d2.se),
+            f(g.strain_ratio.mean),
+        ));
+    }
+    s
+}
+
+fn describe(a: &Aggregate) -> String {
+    let mut s = format!(
+        "aggregate: {} samples, {} bursts; ξ all events pooled {:.3} ± {:.3} (per sample {:.3} ± {:.3}); windows fitted with {}\n",
+        a.samples,
+        a.bursts,
+        a.xi_all_pooled,
+        a.xi_all_pooled_se,
+        a.xi_all.mean,
+        a.xi_all.se,
+        a.window_cutoff
+    );
+    s.push_str(&format!(
+        "aggregate: peak strain {:.5} ± {:.5}, peak stress {:.2} ± {:.2} MPa, E {:.2} ± {:.2} GPa, band angle {:.1} ± {:.1}° ({} samples with a band)\n",
+        a.peak_strain.mean,
+        a.peak_strain.se,
+        a.peak_stress_pa.mean * 1e-6,
+        a.peak_stress_pa.se * 1e-6,
+        a.youngs_modulus_pa.mean * 1e-9,
+        a.youngs_modulus_pa.se * 1e-9,
+        a.band_angle_deg.mean,
+        a.band_angle_deg.se,
+        a.band_angle_deg.n
+    ));
+    s.push_str(&format!(
+        "aggregate: fragments τ = {:.3} ± {:.3}, μ = {:.2}, m*/m0 = {:.4} ({} intermediate fragments)\n",
+        a.tau_fragments, a.tau_fragments_se, a.mu_fragments, a.m_star_fraction, a.fragments_pooled
+    ));
+    for w in &a.windows {
+        s.push_str(&format!(
+            "aggregate: window {:>3} ({:>3} samples, ε/ε_c ≈ {:.2}): ξ pooled {:.3} ± {:.3}, per sample {:.3} ± {:.3}, <Δr>/D0 {:.3}, D2 {:.2}\n",
+            w.index,
+            w.samples,
+            w.strain_ratio.mean,
+            w.xi_pooled,
+            w.xi_pooled_se,
+            w.xi.mean,
+            w.xi.se,
+            w.mean_distance_d0.mean,
+            w.d2.mean
+        ));
+    }
+    s
+}
