@@ -282,6 +282,9 @@ pub struct CompressionConfig {
     /// unless `--no-elastic-check`) as a fraction of the predicted first-break strain,
     /// dimensionless, in (0, 1). Default 0.5.
     pub elastic_check_fraction: f64,
+    /// Steps between the checkpoints `crackle run` writes (DIR/checkpoint.bin, replaced
+    /// each time); 0 = only when interrupted. Default 10 000.
+    pub checkpoint_every: u64,
 }
 
 impl Default for CompressionConfig {
@@ -304,6 +307,7 @@ impl Default for CompressionConfig {
             modulus_fit_high: 0.5,
             yield_deviation: 0.02,
             elastic_check_fraction: 0.5,
+            checkpoint_every: 10_000,
         }
     }
 }

@@ -76,6 +76,13 @@ pub enum Error {
     /// A sample that cannot be compressed as asked (e.g. no grain in a clamped layer).
     #[error("{0}")]
     Setup(String),
+    /// The numerics of a run blew up (everything up to that point was written).
+    #[error("{0}")]
+    Diverged(String),
+    /// A run stopped by SIGINT or SIGTERM (everything up to that point was written, with a
+    /// checkpoint).
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl Error {

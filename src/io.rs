@@ -176,6 +176,36 @@ pub fn read_packing(dir: &Path) -> Result<Packing> {
             message: "no grains".into(),
         });
     }
+    // A packing must be what sedimentation makes: grains inside the cylinder of
+    // packing.json, not overlapping (1e-6 R_min of slack for the decimal round trip).
+    let tol = 1e-6 * r_min_m;
+    let half = 0.5 * diameter_m;
+    for (i, (p, &r)) in packing.positions.iter().zip(&packing.radii).enumerate() {
+        let out = ((p.x * p.x + p.y * p.y).sqrt() + r - half)
+            .max(r - p.z)
+            .max(p.z + r - height_m);
+        if out > tol {
+            return Err(Error::Format {
+                path: csv_path,
+                message: format!(
+                    "line {}: grain {i} sticks out of the cylinder of packing.json (diameter_m \
+                     {diameter_m}, height_m {height_m}) by {:.3e} m; expected every grain inside",
+                    i + 2,
+                    out
+                ),
+            });
+        }
+    }
+    let (overlap, _) = packing.worst_overlap_and_protrusion();
+    if overlap > 1e-6 {
+        return Err(Error::Format {
+            path: csv_path,
+            message: format!(
+                "grains overlap by up to {overlap:.3e} R_min; expected spheres that do not \
+                 overlap (≤ 1e-6 R_min)"
+            ),
+        });
+    }
     Ok(packing)
 }
 

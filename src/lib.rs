@@ -12,6 +12,7 @@
 
 pub mod analysis;
 pub mod bonds;
+pub mod checkpoint;
 pub mod compression;
 pub mod config;
 pub mod contacts;

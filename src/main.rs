@@ -1,5 +1,6 @@
 //! The `crackle` command: parse, run, and turn the result into an exit code
-//! (0 success, 2 bad input, 1 anything else).
+//! (0 success, 2 bad input, 130 interrupted by a signal with a checkpoint written, 1 anything
+//! else).
 
 mod cli;
 
@@ -15,7 +16,17 @@ fn main() -> ExitCode {
                 .map(|e| e.is_bad_input())
                 .or_else(|| e.downcast_ref::<crackle::ConfigError>().map(|_| true))
                 .unwrap_or(false);
-            ExitCode::from(if bad_input { 2 } else { 1 })
+            let interrupted = matches!(
+                e.downcast_ref::<crackle::Error>(),
+                Some(crackle::Error::Interrupted(_))
+            );
+            ExitCode::from(if bad_input {
+                2
+            } else if interrupted {
+                130
+            } else {
+                1
+            })
         }
     }
 }

@@ -252,8 +252,9 @@ fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Re
         elastic_check: !args.no_elastic_check,
         quiet: true,
         label: sample_dir_name(0),
+        checkpoints: false,
     };
-    let s = compress(
+    let (s, divergence) = compress(
         &config,
         &packing,
         compression,
@@ -262,6 +263,9 @@ fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Re
         &options,
         &mut Silent,
     )?;
+    if let Some(d) = divergence {
+        return Err(crackle::Error::Diverged(d.to_string()).into());
+    }
     write_json(
         &dir.join(DONE),
         &Done {

@@ -3,15 +3,20 @@
 //! recording into one directory.
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
 use crackle::Config;
-use crackle::compression::{Compression, NoObserver};
+use crackle::compression::{
+    Compression, Divergence, NoObserver, Observer, StopReason, StressPoint,
+};
+use crackle::engine::BeamBreak;
 use crackle::experiment::Summary;
 use crackle::implicit::{ExplicitProbe, ImplicitCheck};
-use crackle::io::{prepare_out_dir, read_packing, write_json, write_run};
+use crackle::io::{prepare_out_dir, read_packing, write_atomic, write_json, write_run};
 use crackle::progress::Progress;
 use crackle::sample::Packing;
 use crackle::sample::sediment;
@@ -40,11 +45,19 @@ pub struct SinkArgs {
 
 impl SinkArgs {
     /// The recording stream with every sink asked for, or `None` if there is none.
-    pub(super) fn open(&self, dir: &Path) -> Result<Option<rerun::RecordingStream>> {
+    pub(super) fn open(
+        &self,
+        dir: &Path,
+        default: Option<&Path>,
+    ) -> Result<Option<rerun::RecordingStream>> {
         use rerun::sink::{FileSink, GrpcSink, LogSink};
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
         if !self.no_recording {
-            let path = self.save.clone().unwrap_or_else(|| dir.join("run.rrd"));
+            let path = self
+                .save
+                .clone()
+                .or_else(|| default.map(Path::to_path_buf))
+                .unwrap_or_else(|| dir.join("run.rrd"));
             let sink = FileSink::new(&path).map_err(|e| crackle::Error::Io {
                 path: path.clone(),
                 message: format!("cannot start the recording: {e}"),
@@ -91,12 +104,19 @@ pub struct RunArgs {
     /// Skip the implicit elastic check (DIR/elastic_check.json; see `crackle check-elastic`).
     #[arg(long)]
     no_elastic_check: bool,
+    /// Continue the interrupted run in DIR from its checkpoint (DIR/checkpoint.bin); the
+    /// settings and the sample come from the checkpoint.
+    #[arg(long, value_name = "DIR", conflicts_with_all = ["sample", "preset", "config", "seed"])]
+    resume: Option<PathBuf>,
     /// No progress output.
     #[arg(long, short)]
     quiet: bool,
 }
 
 pub fn run(args: RunArgs) -> Result<()> {
+    if let Some(dir) = &args.resume {
+        return resume(&args, dir);
+    }
     let config = args.common.resolve()?;
     let existed = args.out.exists();
     prepare_out_dir(&args.out)?;
@@ -121,9 +141,10 @@ pub fn run(args: RunArgs) -> Result<()> {
         elastic_check: !args.no_elastic_check,
         quiet: args.quiet,
         label: "run".into(),
+        checkpoints: true,
     };
-    let rec = args.sinks.open(&args.out)?;
-    let s = compress(
+    let rec = args.sinks.open(&args.out, None)?;
+    let (s, divergence) = compress(
         &config,
         &packing,
         compression,
@@ -147,6 +168,14 @@ pub fn run(args: RunArgs) -> Result<()> {
             args.out.display()
         );
     }
+    if let Some(d) = divergence {
+        return Err(crackle::Error::Diverged(format!(
+            "{d}; the tables up to step {} are in {}",
+            d.step,
+            args.out.display()
+        ))
+        .into());
+    }
     Ok(())
 }
 
@@ -160,11 +189,73 @@ pub(super) struct RunOptions {
     pub quiet: bool,
     /// Prefix of the progress lines.
     pub label: String,
+    /// Whether to write checkpoints (`compression.checkpoint_every`, and when interrupted by
+    /// SIGINT or SIGTERM) to `out/checkpoint.bin`.
+    pub checkpoints: bool,
+}
+
+/// The checkpoint file of a run directory.
+pub(super) fn checkpoint_path(dir: &Path) -> PathBuf {
+    dir.join("checkpoint.bin")
+}
+
+/// Writes the checkpoint of `c` (the sample `packing`, settings `config`) to `path`.
+fn write_checkpoint(
+    path: &Path,
+    config: &Config,
+    packing: &Packing,
+    c: &Compression,
+) -> Result<()> {
+    let bytes = crackle::checkpoint::encode(&crackle::checkpoint::Checkpoint {
+        crackle_version: env!("CARGO_PKG_VERSION").into(),
+        config_toml: config.to_toml(),
+        packing: packing.clone(),
+        state: c.state(),
+    });
+    write_atomic(path, &bytes)?;
+    Ok(())
+}
+
+/// Wraps the run's observers: asks the run to stop on SIGINT or SIGTERM and writes the
+/// periodic checkpoints.
+struct Guard<'a> {
+    inner: &'a mut dyn Observer,
+    signal: Arc<AtomicBool>,
+    checkpoint: Option<(PathBuf, u64)>,
+    config: &'a Config,
+    packing: &'a Packing,
+    failed: bool,
+}
+
+impl Observer for Guard<'_> {
+    fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) {
+        self.inner.step(run, breaks);
+    }
+
+    fn record(&mut self, run: &Compression, point: &StressPoint) {
+        self.inner.record(run, point);
+        // On the recorded steps only, so that the checkpoint holds the whole curve so far.
+        if let Some((path, every)) = &self.checkpoint
+            && *every > 0
+            && run.step_count() > 0
+            && run.step_count().is_multiple_of(*every)
+            && let Err(e) = write_checkpoint(path, self.config, self.packing, run)
+            && !self.failed
+        {
+            self.failed = true;
+            eprintln!("crackle: warning: cannot write the checkpoint: {e:#}");
+        }
+    }
+
+    fn stop_requested(&mut self) -> bool {
+        self.signal.load(Ordering::Relaxed) || self.inner.stop_requested()
+    }
 }
 
 /// Compresses `packing` (set up as `compression`) with `config`: the implicit check, the
 /// recording to `rec` with the default blueprint, the run, and every table, `summary.json`
-/// and `elastic_check.json` into `out`.
+/// and `elastic_check.json` into `out`. Returns the summary, and the diagnostic if the
+/// numerics blew up (the outputs then hold everything up to that step).
 pub(super) fn compress(
     config: &Config,
     packing: &Packing,
@@ -173,7 +264,7 @@ pub(super) fn compress(
     rec: Option<rerun::RecordingStream>,
     options: &RunOptions,
     reporter: &mut dyn Progress,
-) -> Result<Summary> {
+) -> Result<(Summary, Option<Divergence>)> {
     let label = &options.label;
     if !options.quiet {
         eprintln!(
@@ -211,10 +302,28 @@ pub(super) fn compress(
         t.log_implicit(&c, check)?;
     }
     let mut no_observer = NoObserver;
-    let observer: &mut dyn crackle::compression::Observer = match telemetry.as_mut() {
+    let inner: &mut dyn crackle::compression::Observer = match telemetry.as_mut() {
         Some(t) => t,
         None => &mut no_observer,
     };
+    let signal = Arc::new(AtomicBool::new(false));
+    if options.checkpoints {
+        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+            signal_hook::flag::register(sig, Arc::clone(&signal))
+                .map_err(|e| crackle::Error::Setup(format!("cannot watch for signals: {e}")))?;
+        }
+    }
+    let mut guard = Guard {
+        inner,
+        signal,
+        checkpoint: options
+            .checkpoints
+            .then(|| (checkpoint_path(out), config.compression.checkpoint_every)),
+        config,
+        packing,
+        failed: false,
+    };
+    let observer: &mut dyn crackle::compression::Observer = &mut guard;
     let (result, check) = match &implicit {
         Some(k) => {
             let mut probe = ExplicitProbe::new(observer, k.check_strain, false);
@@ -230,6 +339,15 @@ pub(super) fn compress(
         ),
     };
     write_run(out, &result, &c)?;
+    let interrupted = result.record.stop == StopReason::Interrupted;
+    if options.checkpoints {
+        if interrupted {
+            write_checkpoint(&checkpoint_path(out), config, packing, &c)?;
+        } else {
+            // A finished run has nothing to resume.
+            let _ = std::fs::remove_file(checkpoint_path(out));
+        }
+    }
     if let Some((check, at_check)) = &check {
         write_json(&out.join("elastic_check.json"), check)?;
         if let Some(t) = &telemetry {
@@ -239,5 +357,80 @@ pub(super) fn compress(
     if let Some(t) = telemetry.as_mut() {
         t.finish(&c, &result)?;
     }
-    Ok(result.summary)
+    if interrupted && options.checkpoints {
+        return Err(crackle::Error::Interrupted(format!(
+            "interrupted at step {}: the tables, the recording and {} hold everything so far; \
+             continue with `crackle run --resume {}`",
+            c.step_count(),
+            checkpoint_path(out).display(),
+            out.display()
+        ))
+        .into());
+    }
+    Ok((result.summary, c.divergence.clone()))
+}
+
+/// `crackle run --resume DIR`: the run of DIR from its checkpoint, to the end.
+fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
+    let path = checkpoint_path(dir);
+    let bytes = std::fs::read(&path).map_err(|e| crackle::Error::Io {
+        path: path.clone(),
+        message: format!("cannot read the checkpoint: {e}"),
+    })?;
+    let ckpt = crackle::checkpoint::decode(&bytes).map_err(|e| crackle::Error::Format {
+        path: path.clone(),
+        message: e.to_string(),
+    })?;
+    let config = crackle::Config::resolve(
+        Some((&path.display().to_string(), &ckpt.config_toml)),
+        &crackle::Overrides {
+            threads: args.common.threads,
+            ..Default::default()
+        },
+    )?;
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.threads)
+        .build_global();
+    let started = Instant::now();
+    let mut reporter = Reporter::new(args.quiet);
+    let mut c = crackle::experiment::prepare(&ckpt.packing, &config)?;
+    let step = ckpt.state.engine.step;
+    c.restore(ckpt.state)?;
+    if !args.quiet {
+        eprintln!(
+            "run: resuming {} at step {step} (strain {:.5}) from {}",
+            dir.display(),
+            c.strain(),
+            path.display()
+        );
+    }
+    // The recording of the rest goes next to the first part, which stays as it was.
+    let rec = args
+        .sinks
+        .open(dir, Some(&dir.join(format!("run.from-{step}.rrd"))))?;
+    let options = RunOptions {
+        frames: args.frames,
+        // The check needs the run from its start; elastic_check.json of the first part stays.
+        elastic_check: false,
+        quiet: args.quiet,
+        label: "run".into(),
+        checkpoints: true,
+    };
+    let (s, divergence) = compress(&config, &ckpt.packing, c, dir, rec, &options, &mut reporter)?;
+    if !args.quiet {
+        eprintln!(
+            "run: {} steps, peak {:.2} MPa at ε = {:.5}, {} beams broken in {} bursts; {:.1} s -> {}",
+            s.steps,
+            s.peak_stress_pa * 1e-6,
+            s.peak_strain,
+            s.broken_beams,
+            s.bursts,
+            started.elapsed().as_secs_f64(),
+            dir.display()
+        );
+    }
+    if let Some(d) = divergence {
+        return Err(crackle::Error::Diverged(d.to_string()).into());
+    }
+    Ok(())
 }

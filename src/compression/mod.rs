@@ -75,6 +75,50 @@ pub enum StopReason {
     MaxStrain,
     /// The observer asked to stop.
     Interrupted,
+    /// The numerics blew up (see [`Compression::divergence`]).
+    Diverged,
+}
+
+/// Why and where a run's numerics blew up.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Divergence {
+    /// Step at which it was seen.
+    pub step: u64,
+    /// A grain concerned (the first non-finite one, or the fastest).
+    pub particle: usize,
+    /// What was seen.
+    pub what: String,
+    /// The likely cause and what to change.
+    pub hint: String,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "the run diverged at step {}: {} (grain {}); {}",
+            self.step, self.what, self.particle, self.hint
+        )
+    }
+}
+
+/// The dynamic state of a compression run (what a checkpoint keeps besides the settings).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompressionState {
+    /// The engine's.
+    pub engine: crate::engine::EngineState,
+    /// Beams broken.
+    pub broken: usize,
+    /// Largest stress so far, Pa, and its step.
+    pub peak: (f64, u64),
+    /// Stress after the last step, Pa.
+    pub stress: f64,
+    /// Work done on the sample by the top layer, J.
+    pub work_in: f64,
+    /// The curve so far (rows on the `record_every` grid).
+    pub curve: Vec<StressPoint>,
+    /// Every break so far.
+    pub breaks: Vec<BeamBreak>,
 }
 
 /// Sees the run as it goes (the telemetry's entry point). Every method has an empty default.
@@ -140,6 +184,14 @@ pub struct Compression {
     max_strain: f64,
     record_every: u64,
     stress: f64,
+    /// Work done on the sample by the top layer so far, J (`Σ F_z v Δt`).
+    work_in: f64,
+    /// The stress–strain curve so far.
+    pub curve: Vec<StressPoint>,
+    /// Every break so far.
+    pub breaks: Vec<BeamBreak>,
+    /// Set when the numerics blew up.
+    pub divergence: Option<Divergence>,
 }
 
 impl Compression {
@@ -253,6 +305,10 @@ impl Compression {
             max_strain: c.max_strain,
             record_every: c.record_every,
             stress: 0.0,
+            work_in: 0.0,
+            curve: Vec::new(),
+            breaks: Vec::new(),
+            divergence: None,
         })
     }
 
@@ -357,15 +413,114 @@ impl Compression {
         }
         let breaks = self.engine.step();
         self.broken += breaks.len();
-        self.stress = self.top_force() / self.area_m2();
+        let force = self.top_force();
+        self.stress = force / self.area_m2();
+        self.work_in += force * v * self.engine.dt;
+        if !self.stress.is_finite() && self.divergence.is_none() {
+            self.divergence = Some(self.diagnose("the force on the top layer is not finite"));
+        }
         if self.stress > self.peak.0 {
             self.peak = (self.stress, self.engine.step);
         }
         breaks
     }
 
+    /// A diagnostic of a blow-up seen as `what`: the first grain with a non-finite position
+    /// or velocity, else the fastest.
+    fn diagnose(&self, what: &str) -> Divergence {
+        let b = &self.engine.bodies;
+        let bad = (0..b.len()).find(|&i| {
+            !(b.pos[i].iter().all(|x| x.is_finite()) && b.x1[i].iter().all(|x| x.is_finite()))
+        });
+        let (particle, what) = match bad {
+            Some(i) => (
+                i,
+                format!("{what}; grain {i} has a non-finite position or velocity"),
+            ),
+            None => {
+                let fastest = (0..b.len())
+                    .max_by(|&i, &j| b.x1[i].norm().total_cmp(&b.x1[j].norm()))
+                    .unwrap_or(0);
+                (fastest, what.to_string())
+            }
+        };
+        Divergence {
+            step: self.engine.step,
+            particle,
+            what,
+            hint: format!(
+                "the time step ({:.3e} s) is probably too large for the stiffest beam or \
+                 contact: lower compression.dt_fraction",
+                self.engine.dt
+            ),
+        }
+    }
+
+    /// Checks the state for a blow-up (at the recorded steps): non-finite positions or
+    /// velocities, or more kinetic energy than the loading has put in (a passive sample
+    /// cannot make energy; a factor 2 and 1 nJ of slack cover the start-up).
+    fn check_numerics(&mut self) {
+        if self.divergence.is_some() {
+            return;
+        }
+        let b = &self.engine.bodies;
+        let finite = b
+            .pos
+            .iter()
+            .zip(&b.x1)
+            .all(|(p, v)| p.iter().chain(v.iter()).all(|x| x.is_finite()));
+        if !finite {
+            self.divergence = Some(self.diagnose("non-finite positions or velocities"));
+            return;
+        }
+        let kinetic = self.kinetic_energy();
+        if kinetic > 2.0 * self.work_in.max(0.0) + 1e-9 {
+            self.divergence = Some(self.diagnose(&format!(
+                "the kinetic energy ({kinetic:.3e} J) exceeds twice the work the loading has \
+                 done ({:.3e} J)",
+                self.work_in
+            )));
+        }
+    }
+
+    /// The dynamic state, for a checkpoint.
+    pub fn state(&self) -> CompressionState {
+        CompressionState {
+            engine: self.engine.state(),
+            broken: self.broken,
+            peak: self.peak,
+            stress: self.stress,
+            work_in: self.work_in,
+            curve: self
+                .curve
+                .iter()
+                .filter(|p| p.step.is_multiple_of(self.record_every))
+                .copied()
+                .collect(),
+            breaks: self.breaks.clone(),
+        }
+    }
+
+    /// Continues from `state` (of a run of the same sample and settings).
+    pub fn restore(&mut self, state: CompressionState) -> Result<(), Error> {
+        self.engine
+            .restore(state.engine)
+            .map_err(|e| Error::Setup(format!("the checkpoint does not fit this sample: {e}")))?;
+        self.broken = state.broken;
+        self.peak = state.peak;
+        self.stress = state.stress;
+        self.work_in = state.work_in;
+        self.curve = state.curve;
+        self.breaks = state.breaks;
+        self.divergence = None;
+        Ok(())
+    }
+
     /// Whether the stop rule says the run is over.
     pub fn stop_reason(&self) -> Option<StopReason> {
+        if self.divergence.is_some() {
+            return Some(StopReason::Diverged);
+        }
         if self.broken > 0 && self.peak.0 > 0.0 && self.stress <= self.stop_fraction * self.peak.0 {
             Some(StopReason::StressDropped)
         } else if self.broken > 0
@@ -388,21 +543,30 @@ impl Compression {
     ) -> CompressionRecord {
         let total = (self.max_strain / self.strain_per_step).ceil() as u64 + self.ramp_steps / 2;
         progress.start("compression", total);
-        let mut curve = vec![self.point()];
-        observer.record(self, &curve[0]);
-        let mut breaks = Vec::new();
+        if self.curve.is_empty() {
+            let p = self.point();
+            self.curve.push(p);
+            observer.record(self, &p);
+        }
         let report_every = (total / 1000).max(1);
         let stop = loop {
             let new = self.step();
             observer.step(self, &new);
-            breaks.extend_from_slice(&new);
+            if self.divergence.is_none() {
+                self.breaks.extend_from_slice(&new);
+            }
+            let on_grid = self.engine.step.is_multiple_of(self.record_every);
+            if on_grid {
+                self.check_numerics();
+            }
             let stop = self
                 .stop_reason()
                 .or_else(|| observer.stop_requested().then_some(StopReason::Interrupted));
-            if self.engine.step.is_multiple_of(self.record_every) || stop.is_some() {
+            if (on_grid || stop.is_some()) && self.divergence.is_none() {
+                // Kept first, so that an observer sees the curve with this row in it.
                 let p = self.point();
+                self.curve.push(p);
                 observer.record(self, &p);
-                curve.push(p);
             }
             if self.engine.step.is_multiple_of(report_every) {
                 progress.set(
@@ -422,8 +586,8 @@ impl Compression {
         };
         progress.finish();
         CompressionRecord {
-            curve,
-            breaks,
+            curve: self.curve.clone(),
+            breaks: self.breaks.clone(),
             stop,
         }
     }

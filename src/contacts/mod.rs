@@ -74,12 +74,12 @@ pub fn hertz_normal(k: f64, damping: f64, xi: f64, xi_dot: f64) -> f64 {
 }
 
 /// The Verlet list of contact candidates.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct ContactList {
     /// Candidate pairs `(i, j)`, `i < j`, sorted.
     pub pairs: Vec<(u32, u32)>,
     /// Positions at the last build.
-    built_at: Vec<Vector3<f64>>,
+    pub built_at: Vec<Vector3<f64>>,
     /// For grain i, `incidence[offsets[i]..offsets[i+1]]` lists its pairs (index, is first).
     pub offsets: Vec<usize>,
     /// See `offsets`.
