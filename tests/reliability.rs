@@ -1,0 +1,381 @@
+//! Reliability (docs/reliability.md): a run stopped by SIGTERM writes its tables, a readable
+//! recording and a checkpoint, exits 130, and `crackle run --resume` ends with the same tables
+//! and summary bit for bit as a run never stopped; so does a run killed outright, from its
+//! last periodic checkpoint; an absurd time step ends in the diagnostic with no NaN in the
+//! outputs; bad packings, checkpoints and tables are one-line errors with exit code 2 that
+//! leave earlier results alone; and random bytes or truncations of every input crackle reads
+//! give errors, never panics.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+use rand::{RngExt, SeedableRng};
+
+mod common;
+
+/// ≈ 1 000 grains to a strain of 0.015 at 11× the paper's rate (≈ 7 700 steps, a few
+/// seconds), a checkpoint every 500 steps.
+const TINY: &str = "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
+    diameter_rmin = 40.0\nheight_rmin = 92.0\n\
+    [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.015\ncheckpoint_every = 500\n";
+
+const TABLES: [&str; 8] = [
+    "stress_strain.csv",
+    "breaks.csv",
+    "bursts.csv",
+    "fragments.csv",
+    "windows.csv",
+    "strain_bins.csv",
+    "correlation.csv",
+    "burst_series.csv",
+];
+
+fn crackle() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_crackle"))
+}
+
+fn config_file(dir: &Path, text: &str) -> PathBuf {
+    let path = dir.join("run.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn run_command(cfg: &Path, out: &Path) -> Command {
+    let mut c = crackle();
+    c.args([
+        "run",
+        "--quiet",
+        "--frames",
+        "5",
+        "--no-elastic-check",
+        "--config",
+    ])
+    .arg(cfg)
+    .arg("--out")
+    .arg(out);
+    c
+}
+
+/// The tables and the summary (without its wall time) of a run directory.
+fn outputs(dir: &Path) -> Vec<(String, String)> {
+    let mut v: Vec<(String, String)> = TABLES
+        .iter()
+        .map(|t| (t.to_string(), std::fs::read_to_string(dir.join(t)).unwrap()))
+        .collect();
+    let mut summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    summary.as_object_mut().unwrap().remove("wall_secs");
+    v.push(("summary.json".into(), summary.to_string()));
+    v
+}
+
+/// The uninterrupted run, once per test binary.
+fn reference() -> &'static (PathBuf, Vec<(String, String)>) {
+    static R: OnceLock<(PathBuf, Vec<(String, String)>)> = OnceLock::new();
+    R.get_or_init(|| {
+        let dir = common::temp_dir("reliability-reference");
+        let cfg = config_file(&dir, TINY);
+        let out = dir.join("out");
+        assert!(run_command(&cfg, &out).status().unwrap().success());
+        assert!(
+            !out.join("checkpoint.bin").exists(),
+            "a finished run keeps no checkpoint"
+        );
+        (cfg, outputs(&out))
+    })
+}
+
+fn wait_for(path: &Path, child: &mut Child) {
+    let started = Instant::now();
+    while !path.exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before {path:?}"
+        );
+        assert!(started.elapsed() < Duration::from_secs(120), "no {path:?}");
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn sigterm_then_resume_is_bit_identical() {
+    let (cfg, expected) = reference();
+    let dir = common::temp_dir("reliability-sigterm");
+    let out = dir.join("out");
+    let mut child = run_command(cfg, &out).spawn().unwrap();
+    wait_for(&out.join("checkpoint.bin"), &mut child);
+    let status = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let end = child.wait_with_output().unwrap();
+    assert_eq!(end.status.code(), Some(130), "{:?}", end);
+    // Everything so far is there: tables, summary, a readable recording, the checkpoint.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["stop_reason"], "interrupted");
+    let rec = crackle::telemetry::read::Recording::open(&out.join("run.rrd")).unwrap();
+    assert!(!rec.scalars("/curves/stress_mpa").is_empty());
+    assert!(out.join("checkpoint.bin").exists());
+
+    let resumed = crackle()
+        .args(["run", "--quiet", "--resume"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(resumed.status.success(), "{resumed:?}");
+    assert_eq!(&outputs(&out), expected);
+    assert!(!out.join("checkpoint.bin").exists());
+}
+
+#[test]
+fn killed_run_resumes_from_its_last_checkpoint() {
+    let (cfg, expected) = reference();
+    let dir = common::temp_dir("reliability-kill");
+    let out = dir.join("out");
+    let mut child = run_command(cfg, &out).spawn().unwrap();
+    wait_for(&out.join("checkpoint.bin"), &mut child);
+    child.kill().unwrap();
+    let _ = child.wait();
+    let resumed = crackle()
+        .args(["run", "--quiet", "--resume"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(resumed.success());
+    assert_eq!(&outputs(&out), expected);
+}
+
+#[test]
+fn absurd_time_step_ends_in_the_diagnostic() {
+    let dir = common::temp_dir("reliability-dt");
+    let cfg = config_file(
+        &dir,
+        &TINY.replace("checkpoint_every = 500", "dt_fraction = 0.5"),
+    );
+    let out = dir.join("out");
+    let end = run_command(&cfg, &out).output().unwrap();
+    assert_eq!(end.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&end.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("diverged at step") && err.contains("dt_fraction"),
+        "{err}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["stop_reason"], "diverged");
+    // What was written before the blow-up is finite.
+    for table in ["stress_strain.csv", "breaks.csv"] {
+        let text = std::fs::read_to_string(out.join(table)).unwrap();
+        assert!(
+            !text.contains("NaN") && !text.contains("inf"),
+            "{table} holds non-finite values"
+        );
+    }
+    let curve = std::fs::read_to_string(out.join("stress_strain.csv")).unwrap();
+    for line in curve.lines().skip(1) {
+        let stress: f64 = line.split(',').nth(3).unwrap().parse().unwrap();
+        assert!(stress.is_finite());
+    }
+}
+
+fn assert_exit_2(cmd: &mut Command, expect: &str) {
+    let end = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&end.stderr);
+    assert_eq!(end.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains(expect), "expected `{expect}` in: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_packings_checkpoints_and_tables_are_refused() {
+    let dir = common::temp_dir("reliability-bad");
+    let sample = dir.join("sample");
+    assert!(
+        crackle()
+            .args(["sample", "--quiet", "--config"])
+            .arg(config_file(&dir, TINY))
+            .arg("--out")
+            .arg(&sample)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let csv = std::fs::read_to_string(sample.join("packing.csv")).unwrap();
+    let json = std::fs::read_to_string(sample.join("packing.json")).unwrap();
+    let variant = |name: &str, csv: &str| -> PathBuf {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        std::fs::write(d.join("packing.csv"), csv).unwrap();
+        std::fs::write(d.join("packing.json"), &json).unwrap();
+        d
+    };
+    let lines: Vec<&str> = csv.lines().collect();
+    // Grain 1 moved onto grain 0.
+    let mut moved = lines.clone();
+    let first: Vec<&str> = lines[1].split(',').collect();
+    let second: Vec<&str> = lines[2].split(',').collect();
+    let overlapping = format!(
+        "{},{},{},{},{}",
+        second[0], first[1], first[2], first[3], second[4]
+    );
+    moved[2] = &overlapping;
+    let overlap = variant("overlap", &(moved.join("\n") + "\n"));
+    // Grain 0 far outside the cylinder.
+    let mut outside = lines.clone();
+    let far = format!("{},1.0,0,0.001,{}", first[0], first[4]);
+    outside[1] = &far;
+    let outside = variant("outside", &(outside.join("\n") + "\n"));
+    // Cut in the middle of a line.
+    let truncated = variant("truncated", &csv[..csv.len() / 2]);
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("summary.json"), "earlier result").unwrap();
+    for (d, expect) in [
+        (&overlap, "overlap"),
+        (&outside, "sticks out of the cylinder"),
+        (&truncated, "packing.csv"),
+    ] {
+        assert_exit_2(
+            crackle()
+                .args(["run", "--quiet", "--sample"])
+                .arg(d)
+                .arg("--out")
+                .arg(&out),
+            expect,
+        );
+    }
+    // An earlier result in the output directory is never overwritten by a refused run.
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        "earlier result"
+    );
+
+    // Checkpoints: not one, another format version, cut short.
+    let ck = dir.join("ck");
+    std::fs::create_dir_all(&ck).unwrap();
+    for (bytes, expect) in [
+        (b"not a checkpoint".to_vec(), "not a crackle checkpoint"),
+        (
+            [crackle::checkpoint::MAGIC, &7u32.to_le_bytes()].concat(),
+            "format version 7",
+        ),
+        (
+            [crackle::checkpoint::MAGIC, &1u32.to_le_bytes(), &[0u8; 40]].concat(),
+            "truncated or corrupt",
+        ),
+    ] {
+        std::fs::write(ck.join("checkpoint.bin"), bytes).unwrap();
+        assert_exit_2(
+            crackle().args(["run", "--quiet", "--resume"]).arg(&ck),
+            expect,
+        );
+    }
+    // A truncated table for `crackle analyze`.
+    let (cfg, _) = reference();
+    let run_dir = dir.join("run");
+    assert!(run_command(cfg, &run_dir).status().unwrap().success());
+    let bursts = std::fs::read_to_string(run_dir.join("bursts.csv")).unwrap();
+    std::fs::write(run_dir.join("bursts.csv"), &bursts[..bursts.len() * 2 / 3]).unwrap();
+    assert_exit_2(
+        crackle().args(["analyze", "--quiet"]).arg(&run_dir),
+        "bursts.csv",
+    );
+}
+
+/// Random bytes, truncations and flipped bytes of valid inputs: every reader answers with
+/// an error (or, for a harmless change, a value), never a panic. Deterministic (seeded).
+#[test]
+fn readers_never_panic_on_garbage() {
+    let dir = common::temp_dir("reliability-fuzz");
+    let (cfg, _) = reference();
+    let run_dir = dir.join("run");
+    assert!(run_command(cfg, &run_dir).status().unwrap().success());
+    let sample = dir.join("sample");
+    assert!(
+        crackle()
+            .args(["sample", "--quiet", "--config"])
+            .arg(cfg)
+            .arg("--out")
+            .arg(&sample)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(2026);
+    let mut mutate = |bytes: &[u8], rng: &mut rand_pcg::Pcg64| -> Vec<u8> {
+        match rng.random_range(0..3) {
+            0 => bytes[..rng.random_range(0..=bytes.len())].to_vec(),
+            1 => {
+                let mut b = bytes.to_vec();
+                for _ in 0..rng.random_range(1..8) {
+                    if !b.is_empty() {
+                        let k = rng.random_range(0..b.len());
+                        b[k] = rng.random();
+                    }
+                }
+                b
+            }
+            _ => (0..rng.random_range(0..512))
+                .map(|_| rng.random())
+                .collect(),
+        }
+    };
+    // The configuration parser.
+    let toml = crackle::Preset::Small.config().to_toml();
+    for _ in 0..300 {
+        let b = mutate(toml.as_bytes(), &mut rng);
+        let text = String::from_utf8_lossy(&b);
+        let _ = crackle::Config::resolve(Some(("fuzz.toml", &text)), &Default::default());
+    }
+    // Checkpoints: every corruption is caught (the checksum sees flipped bytes).
+    let ckpt_dir = dir.join("ckpt");
+    let mut child = run_command(cfg, &ckpt_dir).spawn().unwrap();
+    wait_for(&ckpt_dir.join("checkpoint.bin"), &mut child);
+    std::thread::sleep(Duration::from_millis(50));
+    child.kill().unwrap();
+    let _ = child.wait();
+    let good = std::fs::read(ckpt_dir.join("checkpoint.bin")).unwrap();
+    assert!(crackle::checkpoint::decode(&good).is_ok());
+    for _ in 0..200 {
+        let b = mutate(&good, &mut rng);
+        if b != good {
+            assert!(crackle::checkpoint::decode(&b).is_err());
+        }
+    }
+    // Packings, tables and recordings.
+    let packing_csv = std::fs::read(sample.join("packing.csv")).unwrap();
+    let packing_json = std::fs::read(sample.join("packing.json")).unwrap();
+    let bursts = std::fs::read(run_dir.join("bursts.csv")).unwrap();
+    let fragments = std::fs::read(run_dir.join("fragments.csv")).unwrap();
+    let rrd = std::fs::read(run_dir.join("run.rrd")).unwrap();
+    let scratch = dir.join("scratch");
+    std::fs::create_dir_all(&scratch).unwrap();
+    for i in 0..60 {
+        let (csv, json) = if i % 2 == 0 {
+            (mutate(&packing_csv, &mut rng), packing_json.clone())
+        } else {
+            (packing_csv.clone(), mutate(&packing_json, &mut rng))
+        };
+        std::fs::write(scratch.join("packing.csv"), csv).unwrap();
+        std::fs::write(scratch.join("packing.json"), json).unwrap();
+        let _ = crackle::io::read_packing(&scratch);
+        std::fs::write(scratch.join("bursts.csv"), mutate(&bursts, &mut rng)).unwrap();
+        let _ = crackle::io::read_bursts(&scratch.join("bursts.csv"));
+        std::fs::write(scratch.join("fragments.csv"), mutate(&fragments, &mut rng)).unwrap();
+        let _ = crackle::io::read_fragment_masses(&scratch.join("fragments.csv"));
+    }
+    for _ in 0..12 {
+        // Truncations only: a recording cut short is still read as far as it goes.
+        let cut = rrd[..rng.random_range(0..=rrd.len())].to_vec();
+        std::fs::write(scratch.join("run.rrd"), cut).unwrap();
+        if let Ok(r) = crackle::telemetry::read::Recording::open(&scratch.join("run.rrd")) {
+            let _ = crackle::telemetry::compare::digest(&r);
+        }
+    }
+}
