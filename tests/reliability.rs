@@ -308,7 +308,7 @@ fn readers_never_panic_on_garbage() {
             .success()
     );
     let mut rng = rand_pcg::Pcg64::seed_from_u64(2026);
-    let mut mutate = |bytes: &[u8], rng: &mut rand_pcg::Pcg64| -> Vec<u8> {
+    let mutate = |bytes: &[u8], rng: &mut rand_pcg::Pcg64| -> Vec<u8> {
         match rng.random_range(0..3) {
             0 => bytes[..rng.random_range(0..=bytes.len())].to_vec(),
             1 => {

@@ -103,7 +103,15 @@ pub fn run(args: EnsembleArgs) -> Result<()> {
                 path: manifest_path.clone(),
                 message: format!("not an ensemble manifest: {e}"),
             })?;
-        if old.first_seed != manifest.first_seed || old.config != manifest.config {
+        // Compared as settings, not as text: a newer crackle that only adds parameters (with
+        // their defaults) can resume an ensemble of an older one.
+        let old_config = Config::resolve(
+            Some((&manifest_path.display().to_string(), &old.config)),
+            &crackle::Overrides::default(),
+        )
+        .map(|c| shared_config(&c));
+        if old.first_seed != manifest.first_seed || old_config.ok() != Some(manifest.config.clone())
+        {
             return Err(crackle::Error::Setup(format!(
                 "{} holds an ensemble with other parameters (first seed {}, or another \
                  configuration); use another --out or the same settings",
