@@ -8,6 +8,7 @@ use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial2DView,
     Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
+use rerun::blueprint::components::PlayState;
 use rerun::external::re_log_encoding::Encoder;
 use rerun::{RecordingStream, RecordingStreamBuilder, StoreKind};
 
@@ -88,6 +89,14 @@ fn summary() -> ContainerLike {
         .into()
 }
 
+/// The time panel: the `step` timeline, following the newest data (a live run shows its
+/// present; a finished recording opens at its end).
+fn time_panel() -> TimePanel {
+    TimePanel::new()
+        .with_timeline("step")
+        .with_play_state(PlayState::Following)
+}
+
 /// The default layout: 3D views on the left (sample with breaks and burst centres, the
 /// reassembled fragments, the elastic check's displacement fields) above the log; the
 /// curves and statistics on the right.
@@ -123,7 +132,7 @@ pub fn run_layout() -> Blueprint {
         .into(),
     ]);
     Blueprint::new(Horizontal::new([left.into(), right.into()]).with_column_shares([3.0, 2.0]))
-        .with_time_panel(TimePanel::new().with_timeline("step"))
+        .with_time_panel(time_panel())
 }
 
 /// The statistics side by side.
@@ -132,7 +141,7 @@ pub fn statistics_layout() -> Blueprint {
         Vertical::new([bursts(), exponents(), distances()]).into(),
         Vertical::new([waiting(), correlation(), fragment_masses()]).into(),
     ]))
-    .with_time_panel(TimePanel::new().with_timeline("step"))
+    .with_time_panel(time_panel())
 }
 
 /// Sends the default layout with `rec` (the viewer uses it until the user changes the
