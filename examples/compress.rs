@@ -49,19 +49,7 @@ fn main() -> anyhow::Result<()> {
     telemetry.finish(&compression, &result)?;
 
     let s = &result.summary;
-    println!(
-        "peak {:.1} MPa at strain {:.4}; E = {:.2} GPa; {} of {} beams broken in {} bursts \
-         (largest {}); {} fragments; {:.1} s",
-        s.peak_stress_pa * 1e-6,
-        s.peak_strain,
-        s.youngs_modulus_pa * 1e-9,
-        s.broken_beams,
-        s.beams,
-        s.bursts,
-        s.largest_burst,
-        s.fragments,
-        s.wall_secs
-    );
+    println!("{}; {:.1} s", s.line(), s.wall_secs);
     println!("tables, summary.json and run.rrd in {}", out.display());
     Ok(())
 }

@@ -210,6 +210,32 @@ pub struct Aggregate {
     pub strain_ratio_bin: f64,
 }
 
+/// A pooled group from each member sample's own statistics `stats` and the pooled fit.
+fn pooled_group(
+    index: usize,
+    stats: &[(&SampleData, crate::analysis::crackling::Window)],
+    (events, xi_pooled, xi_pooled_se): (usize, f64, f64),
+    range: (f64, f64),
+) -> PooledGroup {
+    let spread = |f: fn(&crate::analysis::crackling::Window) -> f64| {
+        Spread::of(stats.iter().map(|(_, w)| f(w)))
+    };
+    PooledGroup {
+        index,
+        samples: stats.len(),
+        events,
+        strain_ratio_lo: range.0,
+        strain_ratio_hi: range.1,
+        xi_pooled,
+        xi_pooled_se,
+        xi: spread(|w| w.xi),
+        mean_distance_d0: spread(|w| w.mean_distance_d0),
+        mean_waiting_time_s: spread(|w| w.mean_waiting_time_s),
+        d2: spread(|w| w.d2),
+        strain_ratio: Spread::of(stats.iter().map(|(s, w)| w.mean_strain / s.peak_strain)),
+    }
+}
+
 /// Pools `samples` with windows of `window` bursts and bins of `ε/ε_c` of width `ratio_bin`.
 pub fn aggregate(
     samples: &[SampleData],
@@ -271,26 +297,12 @@ pub fn aggregate(
             .iter()
             .map(|(s, g)| {
                 let range = (g[0].strain, g[g.len() - 1].strain);
-                (s, window_stats(k, g, range, &params(s), cutoff))
+                (*s, window_stats(k, g, range, &params(s), cutoff))
             })
             .collect();
         let groups: Vec<&[BurstRecord]> = members.iter().map(|(_, g)| *g).collect();
-        let (events, xi_pooled, xi_pooled_se) = pooled_fit(&groups);
-        let ratio = Spread::of(stats.iter().map(|(s, w)| w.mean_strain / s.peak_strain));
-        windows.push(PooledGroup {
-            index: k,
-            samples: members.len(),
-            events,
-            strain_ratio_lo: ratio.mean,
-            strain_ratio_hi: ratio.mean,
-            xi_pooled,
-            xi_pooled_se,
-            xi: Spread::of(stats.iter().map(|(_, w)| w.xi)),
-            mean_distance_d0: Spread::of(stats.iter().map(|(_, w)| w.mean_distance_d0)),
-            mean_waiting_time_s: Spread::of(stats.iter().map(|(_, w)| w.mean_waiting_time_s)),
-            d2: Spread::of(stats.iter().map(|(_, w)| w.d2)),
-            strain_ratio: ratio,
-        });
+        let ratio = Spread::of(stats.iter().map(|(s, w)| w.mean_strain / s.peak_strain)).mean;
+        windows.push(pooled_group(k, &stats, pooled_fit(&groups), (ratio, ratio)));
     }
     // Bins of ε/ε_c.
     let ratio_bin = if ratio_bin > 0.0 { ratio_bin } else { 0.1 };
@@ -324,24 +336,10 @@ pub fn aggregate(
         }
         let stats: Vec<_> = members
             .iter()
-            .map(|(s, g)| (s, window_stats(k, g, (lo, hi), &params(s), cutoff)))
+            .map(|(s, g)| (*s, window_stats(k, g, (lo, hi), &params(s), cutoff)))
             .collect();
         let groups: Vec<&[BurstRecord]> = members.iter().map(|(_, g)| g.as_slice()).collect();
-        let (events, xi_pooled, xi_pooled_se) = pooled_fit(&groups);
-        strain_bins.push(PooledGroup {
-            index: k,
-            samples: members.len(),
-            events,
-            strain_ratio_lo: lo,
-            strain_ratio_hi: hi,
-            xi_pooled,
-            xi_pooled_se,
-            xi: Spread::of(stats.iter().map(|(_, w)| w.xi)),
-            mean_distance_d0: Spread::of(stats.iter().map(|(_, w)| w.mean_distance_d0)),
-            mean_waiting_time_s: Spread::of(stats.iter().map(|(_, w)| w.mean_waiting_time_s)),
-            d2: Spread::of(stats.iter().map(|(_, w)| w.d2)),
-            strain_ratio: Spread::of(stats.iter().map(|(s, w)| w.mean_strain / s.peak_strain)),
-        });
+        strain_bins.push(pooled_group(k, &stats, pooled_fit(&groups), (lo, hi)));
     }
     // Fragments: intermediate masses over each sample's mass.
     let intermediate: Vec<f64> = samples

@@ -128,6 +128,24 @@ pub struct Summary {
     pub stats: StatsSummary,
 }
 
+impl Summary {
+    /// The run in one line: steps, peak, modulus, breaks, bursts, fragments.
+    pub fn line(&self) -> String {
+        format!(
+            "{} steps, peak {:.2} MPa at ε = {:.5}, E = {:.2} GPa, {} of {} beams broken in {} bursts (largest {}), {} fragments",
+            self.steps,
+            self.peak_stress_pa * 1e-6,
+            self.peak_strain,
+            self.youngs_modulus_pa * 1e-9,
+            self.broken_beams,
+            self.beams,
+            self.bursts,
+            self.largest_burst,
+            self.fragments
+        )
+    }
+}
+
 /// Sets up the compression of `packing` (bonding it on its Delaunay edges).
 pub fn prepare(packing: &Packing, config: &Config) -> Result<Compression, Error> {
     Compression::new(packing, config)

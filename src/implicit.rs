@@ -525,6 +525,20 @@ impl Observer for ExplicitProbe<'_> {
 }
 
 impl ElasticCheck {
+    /// The check in one line: moduli, displacements, first breaks.
+    pub fn line(&self) -> String {
+        format!(
+            "E implicit {:.3} GPa vs explicit {:.3} GPa ({:+.2} %), displacement L2 {:.2} %, first break predicted at ε = {:.6} vs {:.6} ({:+.1} %)",
+            self.implicit_modulus_pa * 1e-9,
+            self.explicit_modulus_pa * 1e-9,
+            100.0 * (self.explicit_modulus_pa / self.implicit_modulus_pa - 1.0),
+            100.0 * self.displacement_rel_l2,
+            self.predicted_first_break_strain,
+            self.explicit_first_break_strain,
+            100.0 * self.first_break_rel_diff
+        )
+    }
+
     /// Adds the modulus of the whole run's curve.
     pub fn with_curve_modulus(mut self, modulus_pa: f64) -> Self {
         self.curve_modulus_pa = Some(modulus_pa);

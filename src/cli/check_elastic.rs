@@ -61,17 +61,7 @@ pub fn run(args: CheckElasticArgs) -> Result<()> {
     let path = args.out.join("elastic_check.json");
     write_json(&path, &report)?;
     if !args.quiet {
-        eprintln!(
-            "check-elastic: E implicit {:.3} GPa, explicit {:.3} GPa ({:+.2} %); displacement L2 {:.2} %; first break predicted ε = {:.6}, explicit {:.6} ({:+.1} %) -> {}",
-            report.implicit_modulus_pa * 1e-9,
-            report.explicit_modulus_pa * 1e-9,
-            100.0 * (report.explicit_modulus_pa / report.implicit_modulus_pa - 1.0),
-            100.0 * report.displacement_rel_l2,
-            report.predicted_first_break_strain,
-            report.explicit_first_break_strain,
-            100.0 * report.first_break_rel_diff,
-            path.display()
-        );
+        eprintln!("check-elastic: {} -> {}", report.line(), path.display());
     }
     Ok(())
 }

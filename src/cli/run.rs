@@ -155,15 +155,8 @@ pub fn run(args: RunArgs) -> Result<()> {
     )?;
     if !args.quiet {
         eprintln!(
-            "run: {} steps, peak {:.2} MPa at ε = {:.5}, E = {:.2} GPa, {} beams broken in {} bursts (largest {}), {} fragments; {:.1} s -> {}",
-            s.steps,
-            s.peak_stress_pa * 1e-6,
-            s.peak_strain,
-            s.youngs_modulus_pa * 1e-9,
-            s.broken_beams,
-            s.bursts,
-            s.largest_burst,
-            s.fragments,
+            "run: {}; {:.1} s -> {}",
+            s.line(),
             started.elapsed().as_secs_f64(),
             args.out.display()
         );
@@ -419,12 +412,8 @@ fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
     let (s, divergence) = compress(&config, &ckpt.packing, c, dir, rec, &options, &mut reporter)?;
     if !args.quiet {
         eprintln!(
-            "run: {} steps, peak {:.2} MPa at ε = {:.5}, {} beams broken in {} bursts; {:.1} s -> {}",
-            s.steps,
-            s.peak_stress_pa * 1e-6,
-            s.peak_strain,
-            s.broken_beams,
-            s.bursts,
+            "run: {}; {:.1} s -> {}",
+            s.line(),
             started.elapsed().as_secs_f64(),
             dir.display()
         );

@@ -4,11 +4,11 @@
 
 use std::path::Path;
 
+use rerun::blueprint::components::PlayState;
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial2DView,
     Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
-use rerun::blueprint::components::PlayState;
 use rerun::external::re_log_encoding::Encoder;
 use rerun::{RecordingStream, RecordingStreamBuilder, StoreKind};
 

@@ -382,15 +382,7 @@ impl Telemetry {
         }
         self.rec.log(
             "log",
-            &rerun::TextLog::new(format!(
-                "elastic check: E implicit {:.3} GPa vs explicit {:.3} GPa ({:+.2} %), displacement L2 {:.2} %, first break predicted {:.6} vs {:.6}",
-                check.implicit_modulus_pa * 1e-9,
-                check.explicit_modulus_pa * 1e-9,
-                100.0 * (check.explicit_modulus_pa / check.implicit_modulus_pa - 1.0),
-                100.0 * check.displacement_rel_l2,
-                check.predicted_first_break_strain,
-                check.explicit_first_break_strain
-            )),
+            &rerun::TextLog::new(format!("elastic check: {}", check.line())),
         )
     }
 
