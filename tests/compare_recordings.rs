@@ -100,3 +100,44 @@ fn compare_tells_equal_from_different_runs() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("junk.rrd"), "{err}");
 }
+
+/// `--stdout` streams the recording to standard output (to pipe into a viewer): what comes out
+/// is a recording with the run's curve, and it compares equal with the file of the same run.
+#[test]
+fn stdout_sink_streams_a_readable_recording() {
+    let dir = common::temp_dir("compare-stdout");
+    let file = tiny_run(&dir, "file", 1, 2);
+    let cfg = dir.join("tiny.toml");
+    let out = crackle()
+        .args([
+            "run",
+            "--quiet",
+            "--frames",
+            "5",
+            "--no-recording",
+            "--stdout",
+            "--config",
+        ])
+        .arg(&cfg)
+        .arg("--out")
+        .arg(dir.join("piped"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let piped = dir.join("piped.rrd");
+    std::fs::write(&piped, &out.stdout).unwrap();
+    let rec = crackle::telemetry::read::Recording::open(&piped).unwrap();
+    assert!(!rec.scalars("/curves/stress_mpa").is_empty());
+    let same = crackle()
+        .arg("compare")
+        .arg(&file)
+        .arg(&piped)
+        .output()
+        .unwrap();
+    assert_eq!(
+        same.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&same.stdout)
+    );
+}
