@@ -104,7 +104,10 @@ fn sigterm_then_resume_is_bit_identical() {
     let (cfg, expected) = reference();
     let dir = common::temp_dir("reliability-sigterm");
     let out = dir.join("out");
-    let mut child = run_command(cfg, &out).spawn().unwrap();
+    let mut child = run_command(cfg, &out)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
     wait_for(&out.join("checkpoint.bin"), &mut child);
     let status = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
@@ -113,6 +116,8 @@ fn sigterm_then_resume_is_bit_identical() {
     assert!(status.success());
     let end = child.wait_with_output().unwrap();
     assert_eq!(end.status.code(), Some(130), "{:?}", end);
+    let err = String::from_utf8_lossy(&end.stderr);
+    assert!(err.contains("crackle run --resume"), "{err}");
     // Everything so far is there: tables, summary, a readable recording, the checkpoint.
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
