@@ -54,8 +54,13 @@ fn bursts() -> ContainerLike {
 }
 
 fn exponents() -> ContainerLike {
-    TimeSeriesView::new("ξ and b per 200-burst window")
-        .with_contents(["/stats/xi_window", "/stats/b_window"])
+    TimeSeriesView::new("ξ and b per 200-burst window (live; final)")
+        .with_contents([
+            "/stats/xi_window",
+            "/stats/b_window",
+            "/stats/final/xi_window",
+            "/stats/final/b_window",
+        ])
         .into()
 }
 

@@ -21,7 +21,9 @@
 //!   `bursts.window` (200) consecutive bursts as it closes (ξ by maximum likelihood as a pure
 //!   power law: the pooled cutoff is only known at the end; `windows.csv` has the final
 //!   values), and `stats/correlation_integral`: that window's `C(r)` as a line in
-//!   (log10 r/D0, log10 C); at the end `stats/xi_all`, ξ of all events (final fit);
+//!   (log10 r/D0, log10 C); at the end `stats/xi_all`, ξ of all events (final fit), and, sent
+//!   as columns in one go, the final `stats/final/xi_window`, `stats/final/b_window` (with the
+//!   pooled cutoff, as windows.csv) and `bursts/final/energy_j`, `bursts/final/duration_s`;
 //! - `elastic_check/implicit_displacement`, `elastic_check/explicit_displacement`: the
 //!   displacement fields of the elastic check at its strain, as magnified arrows;
 //! - `log`: notable moments (start, implicit check, first break, and at the end yield, peak
@@ -386,6 +388,62 @@ impl Telemetry {
         )
     }
 
+    /// Sends `values` at the steps `steps` to `path` in one go, as columns (timelines `step`
+    /// and `microstrain`); non-finite values are left out.
+    fn send_series(
+        &self,
+        run: &Compression,
+        path: &str,
+        steps: &[u64],
+        values: &[f64],
+    ) -> Result<(), TelemetryError> {
+        let (steps, values): (Vec<i64>, Vec<f64>) = steps
+            .iter()
+            .zip(values)
+            .filter(|(_, v)| v.is_finite())
+            .map(|(&t, &v)| (t as i64, v))
+            .unzip();
+        if values.is_empty() {
+            return Ok(());
+        }
+        let micro: Vec<i64> = steps
+            .iter()
+            .map(|&t| (run.strain_at(t as f64) * 1e6).round() as i64)
+            .collect();
+        self.rec.send_columns(
+            path,
+            [
+                rerun::TimeColumn::new_sequence("step", steps),
+                rerun::TimeColumn::new_sequence("microstrain", micro),
+            ],
+            rerun::Scalars::new(values).columns_of_unit_batches()?,
+        )
+    }
+
+    /// The final analysis' long series, sent as columns: each burst's energy and duration (at
+    /// its last break) and each window's ξ and b with the pooled cutoff (at its last burst's
+    /// last break), as in `bursts.csv` and `windows.csv`.
+    fn log_final_series(
+        &self,
+        run: &Compression,
+        result: &RunResult,
+    ) -> Result<(), TelemetryError> {
+        let steps: Vec<u64> = result.bursts.iter().map(|b| b.last_step).collect();
+        let energy: Vec<f64> = result.bursts.iter().map(|b| b.energy_j).collect();
+        let duration: Vec<f64> = result.bursts.iter().map(|b| b.duration_s).collect();
+        self.send_series(run, "bursts/final/energy_j", &steps, &energy)?;
+        self.send_series(run, "bursts/final/duration_s", &steps, &duration)?;
+        let w = self.params.window.max(1);
+        let window_steps: Vec<u64> = (0..result.stats.windows.len())
+            .filter_map(|k| result.bursts.get((k + 1) * w - 1).map(|b| b.last_step))
+            .collect();
+        let xi: Vec<f64> = result.stats.windows.iter().map(|x| x.xi).collect();
+        let b: Vec<f64> = result.stats.windows.iter().map(|x| x.b_value).collect();
+        let n = window_steps.len();
+        self.send_series(run, "stats/final/xi_window", &window_steps, &xi[..n])?;
+        self.send_series(run, "stats/final/b_window", &window_steps, &b[..n])
+    }
+
     /// Logs the end of the run: the last burst, the notable moments at their steps, the
     /// reassembled sample coloured by fragment size, the fragment mass distribution and the
     /// summary; then flushes.
@@ -462,6 +520,7 @@ impl Telemetry {
                 result.fragments.list.iter().map(|f| f.mass_fraction),
             )),
         )?;
+        self.log_final_series(run, result)?;
         if s.stats.xi_all.is_finite() {
             self.rec
                 .log("stats/xi_all", &rerun::Scalars::new([s.stats.xi_all]))?;
