@@ -642,3 +642,36 @@ pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
         band_angle_deg: number("band_angle_deg")?,
     })
 }
+
+/// Header of `aggregate_windows.csv` and `aggregate_strain_bins.csv`.
+pub const POOLED_GROUPS_HEADER: &str = "index,samples,events,strain_ratio_lo,strain_ratio_hi,xi_pooled,xi_pooled_se,xi_mean,xi_se,mean_distance_d0,mean_distance_d0_se,mean_waiting_time_s,mean_waiting_time_s_se,d2_mean,d2_se,strain_ratio_mean";
+
+/// `aggregate_windows.csv` / `aggregate_strain_bins.csv`: one row per pooled group.
+pub fn pooled_groups_csv(groups: &[crate::ensemble::PooledGroup]) -> String {
+    let mut s = format!("{POOLED_GROUPS_HEADER}\n");
+    for g in groups {
+        let cells = [
+            num(g.strain_ratio_lo),
+            num(g.strain_ratio_hi),
+            num(g.xi_pooled),
+            num(g.xi_pooled_se),
+            num(g.xi.mean),
+            num(g.xi.se),
+            num(g.mean_distance_d0.mean),
+            num(g.mean_distance_d0.se),
+            num(g.mean_waiting_time_s.mean),
+            num(g.mean_waiting_time_s.se),
+            num(g.d2.mean),
+            num(g.d2.se),
+            num(g.strain_ratio.mean),
+        ];
+        s.push_str(&format!(
+            "{},{},{},{}\n",
+            g.index,
+            g.samples,
+            g.events,
+            cells.join(",")
+        ));
+    }
+    s
+}

@@ -264,67 +264,71 @@ fn run_writes_the_documented_files() {
     for (name, header) in headers {
         check_table(name, header);
     }
-    let summary: serde_json::Value = serde_json::from_str(&read("summary.json")).unwrap();
-    for key in [
-        "particles",
-        "beams",
-        "steps",
-        "dt_secs",
-        "wall_secs",
-        "first_break_strain",
-        "yield_strain",
-        "peak_strain",
-        "peak_stress_pa",
-        "youngs_modulus_pa",
-        "broken_beams",
-        "bursts",
-        "largest_burst",
-        "band_angle_deg",
-        "band_width_diameters",
-        "fragments",
-        "largest_fragment_mass_fraction",
-        "second_fragment_mass_fraction",
-        "seed",
-        "crackle_version",
-        "xi_all",
-        "xi_all_se",
-        "b_value_all",
-        "cutoff_size",
-        "cutoff_exponent",
-        "xi_windows",
-        "xi_strain_bins",
-        "nu_energy",
-        "tau_fragments",
-        "mu_fragments",
-        "m_star_fraction",
-        "d2_windows",
-    ] {
-        assert!(summary.get(key).is_some(), "summary.json lacks `{key}`");
-        assert!(
-            docs.contains(&format!("`{key}`")),
-            "docs/outputs.md lacks `{key}`"
-        );
-    }
+    // A JSON file has the keys, and docs/outputs.md names each of them.
+    let check_keys = |name: &str, keys: &[&str]| -> serde_json::Value {
+        let v: serde_json::Value = serde_json::from_str(&read(name)).unwrap();
+        for key in keys {
+            assert!(v.get(key).is_some(), "{name} lacks `{key}`");
+            assert!(
+                docs.contains(&format!("`{key}`")),
+                "docs/outputs.md lacks `{key}`"
+            );
+        }
+        v
+    };
+    let summary = check_keys(
+        "summary.json",
+        &[
+            "particles",
+            "beams",
+            "steps",
+            "dt_secs",
+            "wall_secs",
+            "first_break_strain",
+            "yield_strain",
+            "peak_strain",
+            "peak_stress_pa",
+            "youngs_modulus_pa",
+            "broken_beams",
+            "bursts",
+            "largest_burst",
+            "band_angle_deg",
+            "band_width_diameters",
+            "fragments",
+            "largest_fragment_mass_fraction",
+            "second_fragment_mass_fraction",
+            "seed",
+            "crackle_version",
+            "xi_all",
+            "xi_all_se",
+            "b_value_all",
+            "cutoff_size",
+            "cutoff_exponent",
+            "xi_windows",
+            "xi_strain_bins",
+            "nu_energy",
+            "tau_fragments",
+            "mu_fragments",
+            "m_star_fraction",
+            "d2_windows",
+        ],
+    );
     // The implicit elastic check runs by default and documents its keys.
-    let check: serde_json::Value = serde_json::from_str(&read("elastic_check.json")).unwrap();
-    for key in [
-        "check_strain",
-        "implicit_modulus_pa",
-        "explicit_modulus_pa",
-        "modulus_rel_diff",
-        "curve_modulus_pa",
-        "displacement_rel_l2",
-        "predicted_first_break_strain",
-        "explicit_first_break_strain",
-        "dofs",
-        "factor_secs",
-    ] {
-        assert!(check.get(key).is_some(), "elastic_check.json lacks `{key}`");
-        assert!(
-            docs.contains(&format!("`{key}`")),
-            "docs/outputs.md lacks `{key}`"
-        );
-    }
+    let check = check_keys(
+        "elastic_check.json",
+        &[
+            "check_strain",
+            "implicit_modulus_pa",
+            "explicit_modulus_pa",
+            "modulus_rel_diff",
+            "curve_modulus_pa",
+            "displacement_rel_l2",
+            "predicted_first_break_strain",
+            "explicit_first_break_strain",
+            "dofs",
+            "factor_secs",
+        ],
+    );
     assert!(check["implicit_modulus_pa"].as_f64().unwrap() > 0.0);
     let breaks = read("breaks.csv").lines().count() - 1;
     let sizes: usize = read("bursts.csv")

@@ -346,11 +346,11 @@ pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
     write_json(&args.dir.join("aggregate.json"), &agg)?;
     write_atomic(
         &args.dir.join("aggregate_windows.csv"),
-        groups_csv(&agg.windows).as_bytes(),
+        crackle::io::pooled_groups_csv(&agg.windows).as_bytes(),
     )?;
     write_atomic(
         &args.dir.join("aggregate_strain_bins.csv"),
-        groups_csv(&agg.strain_bins).as_bytes(),
+        crackle::io::pooled_groups_csv(&agg.strain_bins).as_bytes(),
     )?;
     if !args.no_recording {
         let path = args.dir.join("aggregate.rrd");
@@ -366,42 +366,6 @@ pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
         print!("{}", describe(&agg));
     }
     Ok(())
-}
-
-/// Header of `aggregate_windows.csv` and `aggregate_strain_bins.csv`.
-pub const GROUPS_HEADER: &str = "index,samples,events,strain_ratio_lo,strain_ratio_hi,xi_pooled,xi_pooled_se,xi_mean,xi_se,mean_distance_d0,mean_distance_d0_se,mean_waiting_time_s,mean_waiting_time_s_se,d2_mean,d2_se,strain_ratio_mean";
-
-fn groups_csv(groups: &[crackle::ensemble::PooledGroup]) -> String {
-    let mut s = format!("{GROUPS_HEADER}\n");
-    let f = |x: f64| {
-        if x.is_finite() {
-            format!("{x}")
-        } else {
-            String::new()
-        }
-    };
-    for g in groups {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            g.index,
-            g.samples,
-            g.events,
-            f(g.strain_ratio_lo),
-            f(g.strain_ratio_hi),
-            f(g.xi_pooled),
-            f(g.xi_pooled_se),
-            f(g.xi.mean),
-            f(g.xi.se),
-            f(g.mean_distance_d0.mean),
-            f(g.mean_distance_d0.se),
-            f(g.mean_waiting_time_s.mean),
-            f(g.mean_waiting_time_s.se),
-            f(g.d2.mean),
-            f(g.d2.se),
-            f(g.strain_ratio.mean),
-        ));
-    }
-    s
 }
 
 fn describe(a: &Aggregate) -> String {
