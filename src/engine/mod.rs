@@ -222,7 +222,6 @@ pub struct Engine {
     /// Moment each grain felt in the last step, N·m.
     pub moment: Vec<Vector3<f64>>,
     loads: Vec<EndLoads>,
-    criteria: Vec<Option<(f64, Dominant)>>,
     /// Dashpot coefficients of each beam (see [`dashpots`]), for `dashpot_ratio`.
     dashpot: Vec<[f64; 2]>,
     dashpot_ratio: f64,
@@ -325,10 +324,11 @@ fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Loads (and breaking criteria) of every beam for grains at `pos` with orientations `q`,
-/// velocities `vel` and angular velocities `w`, computed in parallel into `loads` and
-/// `criteria` (one entry per beam: `None` for a broken beam, and for the criterion of a beam
-/// that is not elongated). `rot` is scratch space for the grains' rotation matrices.
+/// Loads of every beam for grains at `pos` with orientations `q`, velocities `vel` and
+/// angular velocities `w`, computed in parallel into `loads`; returns the beams whose breaking
+/// criterion exceeds 1, in beam order, with the term that dominated (found in the same pass,
+/// so that no per-beam criterion is stored and read again). `rot` is scratch space for the
+/// grains' rotation matrices.
 #[allow(clippy::too_many_arguments)]
 fn beam_loads(
     net: &BeamNetwork,
@@ -341,8 +341,7 @@ fn beam_loads(
     w: &[Vector3<f64>],
     rot: &mut Vec<Matrix3<f64>>,
     loads: &mut [EndLoads],
-    criteria: &mut [Option<(f64, Dominant)>],
-) {
+) -> Vec<(usize, Dominant)> {
     // Each grain's orientation as a matrix once, not once per beam end.
     rot.resize(q.len(), Matrix3::identity());
     rot.par_iter_mut()
@@ -352,14 +351,12 @@ fn beam_loads(
     let damped = params.beam_damping_ratio > 0.0 && dashpot.len() == net.len();
     loads
         .par_iter_mut()
-        .zip(criteria.par_iter_mut())
         .enumerate()
         .with_min_len(256)
-        .for_each(|(k, (load_out, crit_out))| {
+        .filter_map(|(k, load_out)| {
             if !net.intact[k] {
                 *load_out = EndLoads::default();
-                *crit_out = None;
-                return;
+                return None;
             }
             let (i, j) = (net.a[k] as usize, net.b[k] as usize);
             // The kernel when every beam has one (grains bonded in their reference
@@ -394,9 +391,13 @@ fn beam_loads(
                 load.moment_a += spin;
                 load.moment_b -= spin;
             }
-            *crit_out = criterion;
             *load_out = EndLoads::from(load);
-        });
+            // Ordered collection: the same list for any thread count.
+            criterion
+                .filter(|&(v, _)| v > 1.0)
+                .map(|(_, dominant)| (k, dominant))
+        })
+        .collect()
 }
 
 impl Engine {
@@ -563,7 +564,6 @@ impl Engine {
             let q: Vec<UnitQuaternion<f64>> = (0..n)
                 .map(|i| UnitQuaternion::from_scaled_axis(w[i] * shift) * b.q[i])
                 .collect();
-            let mut criteria = vec![None; engine.net.len()];
             beam_loads(
                 &engine.net,
                 &engine.params,
@@ -575,7 +575,6 @@ impl Engine {
                 &w,
                 &mut engine.rot,
                 &mut engine.loads,
-                &mut criteria,
             );
             engine.update_contacts(&pos, &vel, &w, false);
             let (f, m) = engine.gather();
@@ -643,7 +642,6 @@ impl Engine {
             force: vec![Vector3::zeros(); n],
             moment: vec![Vector3::zeros(); n],
             loads: vec![EndLoads::default(); beams],
-            criteria: vec![None; beams],
             dashpot: Vec::new(),
             dashpot_ratio: 0.0,
             rot: Vec::new(),
@@ -869,7 +867,7 @@ impl Engine {
     fn evaluate(&mut self, velocity: &[Vector3<f64>], spin: &[Vector3<f64>]) -> Vec<BeamBreak> {
         // Beam loads, one entry per beam.
         let b = &self.bodies;
-        beam_loads(
+        let over = beam_loads(
             &self.net,
             &self.params,
             &self.dashpot,
@@ -880,40 +878,30 @@ impl Engine {
             spin,
             &mut self.rot,
             &mut self.loads,
-            &mut self.criteria,
         );
 
         // Breaking: the beam is gone from this step on.
         let mut breaks = Vec::new();
         let mut unbonded = Vec::new();
-        let over: Vec<usize> = self
-            .criteria
-            .par_iter()
-            .enumerate()
-            .with_min_len(4096)
-            .filter_map(|(k, c)| matches!(c, Some((v, _)) if *v > 1.0).then_some(k))
-            .collect();
-        for k in over {
-            if let Some((_, dominant)) = self.criteria[k] {
-                let b = &self.bodies;
-                let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
-                let s = &self.net.section[k];
-                let d = deformation(s, &self.net.frames[k], b.pos[i], &b.q[i], b.pos[j], &b.q[j]);
-                let mid = (b.pos[i] + b.pos[j]) * 0.5;
-                breaks.push(BeamBreak {
-                    step: self.step + 1,
-                    beam: k as u32,
-                    midpoint: [mid.x, mid.y, mid.z],
-                    dominant,
-                    energy_j: stored_energy(s, &d),
-                });
-                self.net.intact[k] = false;
-                self.loads[k] = EndLoads::default();
-                // The pair becomes a contact candidate from this step on.
-                let pair = (self.net.a[k], self.net.b[k]);
-                self.bonded.remove(&pair);
-                unbonded.push(pair);
-            }
+        for (k, dominant) in over {
+            let b = &self.bodies;
+            let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
+            let s = &self.net.section[k];
+            let d = deformation(s, &self.net.frames[k], b.pos[i], &b.q[i], b.pos[j], &b.q[j]);
+            let mid = (b.pos[i] + b.pos[j]) * 0.5;
+            breaks.push(BeamBreak {
+                step: self.step + 1,
+                beam: k as u32,
+                midpoint: [mid.x, mid.y, mid.z],
+                dominant,
+                energy_j: stored_energy(s, &d),
+            });
+            self.net.intact[k] = false;
+            self.loads[k] = EndLoads::default();
+            // The pair becomes a contact candidate from this step on.
+            let pair = (self.net.a[k], self.net.b[k]);
+            self.bonded.remove(&pair);
+            unbonded.push(pair);
         }
         self.contact_list.insert_pairs(&unbonded);
         if self.params.contacts.is_some() {
