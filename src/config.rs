@@ -525,13 +525,11 @@ impl Config {
             true,
             "[5, 10000]",
         )?;
-        if d.max_steps_per_grain == 0 {
-            return Err(ConfigError::Invalid {
-                param: "sedimentation.max_steps_per_grain".into(),
-                value: "0".into(),
-                allowed: "≥ 1".into(),
-            });
-        }
+        at_least(
+            "sedimentation.max_steps_per_grain",
+            d.max_steps_per_grain,
+            1,
+        )?;
         range(
             "sedimentation.release_height_radii",
             d.release_height_radii,
@@ -676,13 +674,7 @@ impl Config {
             true,
             "(0, 0.5]",
         )?;
-        if c.record_every == 0 {
-            return Err(ConfigError::Invalid {
-                param: "compression.record_every".into(),
-                value: "0".into(),
-                allowed: "≥ 1".into(),
-            });
-        }
+        at_least("compression.record_every", c.record_every, 1)?;
         range(
             "compression.modulus_fit_low",
             c.modulus_fit_low,
@@ -738,13 +730,7 @@ impl Config {
             true,
             "[0, 1000] (0 = use tc_steps)",
         )?;
-        if b.window < 10 {
-            return Err(ConfigError::Invalid {
-                param: "bursts.window".into(),
-                value: b.window.to_string(),
-                allowed: "≥ 10".into(),
-            });
-        }
+        at_least("bursts.window", b.window as u64, 10)?;
         range(
             "bursts.strain_bin",
             b.strain_bin,
@@ -754,13 +740,7 @@ impl Config {
             true,
             "(0, 1]",
         )?;
-        if b.moving_average == 0 {
-            return Err(ConfigError::Invalid {
-                param: "bursts.moving_average".into(),
-                value: "0".into(),
-                allowed: "≥ 1".into(),
-            });
-        }
+        at_least("bursts.moving_average", b.moving_average as u64, 1)?;
         if self.threads > 1024 {
             return Err(ConfigError::Invalid {
                 param: "threads".into(),
@@ -838,6 +818,19 @@ fn positive(param: &str, v: f64) -> Result<(), ConfigError> {
             param: param.into(),
             value: v.to_string(),
             allowed: "a finite number > 0".into(),
+        })
+    }
+}
+
+/// An integer parameter that must be at least `min`.
+fn at_least(param: &str, v: u64, min: u64) -> Result<(), ConfigError> {
+    if v >= min {
+        Ok(())
+    } else {
+        Err(ConfigError::Invalid {
+            param: param.into(),
+            value: v.to_string(),
+            allowed: format!("≥ {min}"),
         })
     }
 }
