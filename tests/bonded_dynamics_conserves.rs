@@ -204,45 +204,70 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
     assert!(e.force[1].norm() == 0.0, "a broken beam exerts nothing");
 }
 
+/// A cluster kicked hard enough to break beams, stepped 500 times on `threads` threads; the
+/// bits of the final positions and the breaks.
+fn kicked_trajectory(threads: usize) -> (Vec<u64>, Vec<crackle::engine::BeamBreak>) {
+    let params = EngineParams {
+        beam_damping_ratio: 0.05,
+        ..EngineParams::default()
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut e = cluster(params, 3);
+        // Strong enough to break some beams.
+        for i in 0..e.bodies.len() {
+            let v = e.velocity(i) * 200.0;
+            e.set_velocity(i, v);
+        }
+        let mut breaks = Vec::new();
+        for _ in 0..500 {
+            breaks.extend(e.step());
+        }
+        let bits: Vec<u64> = e
+            .bodies
+            .pos
+            .iter()
+            .flat_map(|p| [p.x, p.y, p.z])
+            .map(f64::to_bits)
+            .collect();
+        (bits, breaks)
+    })
+}
+
 #[test]
 fn one_and_two_threads_give_identical_trajectories() {
-    let run = |threads: usize| {
-        let params = EngineParams {
-            beam_damping_ratio: 0.05,
-            ..EngineParams::default()
-        };
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut e = cluster(params, 3);
-            // Strong enough to break some beams.
-            for i in 0..e.bodies.len() {
-                let v = e.velocity(i) * 200.0;
-                e.set_velocity(i, v);
-            }
-            let mut breaks = Vec::new();
-            for _ in 0..500 {
-                breaks.extend(e.step());
-            }
-            let bits: Vec<u64> = e
-                .bodies
-                .pos
-                .iter()
-                .flat_map(|p| [p.x, p.y, p.z])
-                .map(f64::to_bits)
-                .collect();
-            (bits, breaks)
-        })
-    };
-    let (a, breaks_a) = run(1);
-    let (b, breaks_b) = run(2);
+    let (a, breaks_a) = kicked_trajectory(1);
+    let (b, breaks_b) = kicked_trajectory(2);
     assert!(
         !breaks_a.is_empty(),
         "no beam broke: the test would not exercise breaking"
     );
     assert!(a == b, "trajectories differ between 1 and 2 threads");
+    assert_eq!(breaks_a, breaks_b);
+}
+
+/// The hot loops' AVX2 instances do the same operations in the same order as the baseline
+/// ones, so the trajectories are the same bits. (Where the CPU lacks AVX2 both runs take the
+/// baseline path and the test checks nothing more than determinism.)
+#[test]
+fn avx2_and_baseline_loops_give_identical_trajectories() {
+    let (a, breaks_a) = kicked_trajectory(1);
+    let avx2 = crackle::engine::avx2_in_use();
+    crackle::engine::set_avx2(false);
+    assert!(!crackle::engine::avx2_in_use());
+    let (b, breaks_b) = kicked_trajectory(1);
+    crackle::engine::set_avx2(true);
+    if !avx2 {
+        eprintln!("this CPU has no AVX2: both runs took the baseline loops");
+    }
+    assert!(!breaks_a.is_empty());
+    assert!(
+        a == b,
+        "trajectories differ between the AVX2 and the baseline loops"
+    );
     assert_eq!(breaks_a, breaks_b);
 }
 

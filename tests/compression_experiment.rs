@@ -4,7 +4,7 @@
 //! beams break, bursts are maximal runs of breaks closer than `t_c`, the break log and the
 //! burst table agree (sizes sum to the broken-beam count, energies add up), fragments
 //! partition the grains, the closed-form strain of the ramped loading is where the top layer
-//! is, and 1 and 2 threads give the same bits.
+//! is, and 1 and 2 threads — and the engine's AVX2 and baseline loops — give the same bits.
 
 use crackle::analysis::lsq::fit_line;
 use crackle::compression::NoObserver;
@@ -170,18 +170,36 @@ fn fragments_partition_the_grains() {
     assert!((fractions - 1.0).abs() < 1e-12);
 }
 
+/// The bits of a run's stress–strain curve and break energies.
+fn bits(r: &RunResult) -> Vec<u64> {
+    r.record
+        .curve
+        .iter()
+        .flat_map(|p| [p.stress_pa, p.kinetic_energy_j, p.damage])
+        .chain(r.record.breaks.iter().map(|b| b.energy_j))
+        .map(f64::to_bits)
+        .collect()
+}
+
+/// Contacts, clamped layers and breaking included: the engine's AVX2 loops and its baseline
+/// ones give the same run.
+#[test]
+fn avx2_and_baseline_loops_give_identical_runs() {
+    let (a, _) = two_runs();
+    crackle::engine::set_avx2(false);
+    let b = run(1);
+    crackle::engine::set_avx2(true);
+    assert!(!a.record.breaks.is_empty());
+    assert!(
+        bits(a) == bits(&b),
+        "the AVX2 and the baseline loops differ"
+    );
+    assert_eq!(a.record.stop, b.record.stop);
+}
+
 #[test]
 fn one_and_two_threads_give_identical_runs() {
     let (a, b) = two_runs();
-    let bits = |r: &RunResult| -> Vec<u64> {
-        r.record
-            .curve
-            .iter()
-            .flat_map(|p| [p.stress_pa, p.kinetic_energy_j, p.damage])
-            .chain(r.record.breaks.iter().map(|b| b.energy_j))
-            .map(f64::to_bits)
-            .collect()
-    };
     assert_eq!(a.record.breaks.len(), b.record.breaks.len());
     assert!(bits(a) == bits(b), "1 and 2 threads differ");
     assert_eq!(a.record.stop, b.record.stop);

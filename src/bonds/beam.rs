@@ -380,7 +380,7 @@ impl BeamKernel {
 }
 
 /// [`deformation_rotated`] for a beam described by its [`BeamKernel`].
-#[inline]
+#[inline(always)]
 pub fn deformation_fast(
     kernel: &BeamKernel,
     r_a: Vector3<f64>,
@@ -411,7 +411,7 @@ pub fn deformation_fast(
 }
 
 /// [`elastic_load`] with the kernel's stiffnesses.
-#[inline]
+#[inline(always)]
 pub fn elastic_load_fast(kernel: &BeamKernel, d: &Deformation) -> BeamLoad {
     let bend_a = -(4.0 * d.theta_a + 2.0 * d.theta_b) * kernel.k_bend;
     let bend_b = -(2.0 * d.theta_a + 4.0 * d.theta_b) * kernel.k_bend;
@@ -427,7 +427,7 @@ pub fn elastic_load_fast(kernel: &BeamKernel, d: &Deformation) -> BeamLoad {
 }
 
 /// [`break_criterion`] with the kernel's `1/l0`.
-#[inline]
+#[inline(always)]
 pub fn break_criterion_fast(
     kernel: &BeamKernel,
     d: &Deformation,

@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+    /// Run the engine's hot loops as compiled for the baseline x86-64 instruction set, not
+    /// their AVX2 instances (same bits, for measuring what AVX2 brings).
+    #[arg(long)]
+    no_avx2: bool,
 }
 
 /// Runs `work` `repeat` times; returns the last result with the fastest and the median time
@@ -58,6 +62,9 @@ fn timed<T>(repeat: usize, mut work: impl FnMut() -> Result<T>) -> Result<(T, f6
 
 pub fn run(args: BenchArgs) -> Result<()> {
     let config = args.common.resolve()?;
+    if args.no_avx2 {
+        crackle::engine::set_avx2(false);
+    }
     let repeat = args.repeat.max(1);
     match args.stage {
         Stage::Sample => {
@@ -116,14 +123,20 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         "steps": args.steps,
                         "ns_per_beam_step": ns,
                         "steps_per_sec": per_sec,
+                        "avx2": crackle::engine::avx2_in_use(),
                     })
                 );
             } else {
                 println!(
-                    "step ({}): {} grains, {beams} beams, {threads} threads, {} steps: {ns:.1} ns per beam-step, {per_sec:.1} steps/s",
+                    "step ({}): {} grains, {beams} beams, {threads} threads, {} steps{}: {ns:.1} ns per beam-step, {per_sec:.1} steps/s",
                     config.preset.name(),
                     packing.len(),
-                    args.steps
+                    args.steps,
+                    if crackle::engine::avx2_in_use() {
+                        ", AVX2"
+                    } else {
+                        ""
+                    },
                 );
             }
         }

@@ -31,8 +31,16 @@ use crate::bonds::beam::{
 };
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{ContactList, ContactParams, cundall_strack, hertz_normal, hertz_stiffness};
-use crate::integrate::gear::{GEAR_C, GEAR_C_FIRST_ORDER};
 use std::collections::HashSet;
+
+mod grains;
+mod wide;
+
+use wide::wide_fn;
+pub use wide::{avx2_in_use, set_avx2};
+
+/// Grains per parallel chunk of the per-grain loops (each chunk a plain loop).
+const GRAIN_CHUNK: usize = 1024;
 
 /// A beam that broke, as handed out of the step that broke it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -259,7 +267,6 @@ struct GearScratch {
     old_w: Vec<Vector3<f64>>,
     forward: Vec<Vector3<f64>>,
     velocity: Vec<Vector3<f64>>,
-    spin: Vec<Vector3<f64>>,
 }
 
 /// Largest angular frequency of any beam channel over its grains.
@@ -279,6 +286,13 @@ fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
         })
         .fold(0.0, f64::max)
 }
+
+/// A contact list with each pair's force on its first grain and moments on both grains.
+type ContactLoads<'a> = (
+    &'a ContactList,
+    &'a [Vector3<f64>],
+    &'a [(Vector3<f64>, Vector3<f64>)],
+);
 
 /// One contact's force on its first grain, its moments on the two grains, and its updated
 /// tangential history.
@@ -324,44 +338,51 @@ fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Loads of every beam for grains at `pos` with orientations `q`, velocities `vel` and
-/// angular velocities `w`, computed in parallel into `loads`; returns the beams whose breaking
-/// criterion exceeds 1, in beam order, with the term that dominated (found in the same pass,
-/// so that no per-beam criterion is stored and read again). `rot` is scratch space for the
-/// grains' rotation matrices.
-#[allow(clippy::too_many_arguments)]
-fn beam_loads(
-    net: &BeamNetwork,
-    params: &EngineParams,
-    dashpot: &[[f64; 2]],
-    kernels: &[BeamKernel],
-    pos: &[Vector3<f64>],
-    q: &[UnitQuaternion<f64>],
-    vel: &[Vector3<f64>],
-    w: &[Vector3<f64>],
-    rot: &mut Vec<Matrix3<f64>>,
-    loads: &mut [EndLoads],
-) -> Vec<(usize, Dominant)> {
-    // Each grain's orientation as a matrix once, not once per beam end.
-    rot.resize(q.len(), Matrix3::identity());
-    rot.par_iter_mut()
-        .zip(q.par_iter())
-        .for_each(|(r, q)| *r = q.to_rotation_matrix().into_inner());
-    let rot = &*rot;
-    let damped = params.beam_damping_ratio > 0.0 && dashpot.len() == net.len();
-    loads
-        .par_iter_mut()
-        .enumerate()
-        .with_min_len(256)
-        .filter_map(|(k, load_out)| {
+/// What the beam pass reads: the network, the grains' state at the evaluation point and the
+/// per-beam constants.
+struct BeamInputs<'a> {
+    net: &'a BeamNetwork,
+    params: &'a EngineParams,
+    dashpot: &'a [[f64; 2]],
+    kernels: &'a [BeamKernel],
+    pos: &'a [Vector3<f64>],
+    rot: &'a [Matrix3<f64>],
+    vel: &'a [Vector3<f64>],
+    w: &'a [Vector3<f64>],
+}
+
+wide_fn! {
+    /// The loads of the beams `first..first + loads.len()` into `loads`, and the beams among
+    /// them over their breaking criterion (in beam order) into `over`.
+    fn beam_chunk(
+        inp: &BeamInputs,
+        first: usize,
+        loads: &mut [EndLoads],
+        over: &mut Vec<(usize, Dominant)>,
+    ) {
+        let BeamInputs {
+            net,
+            params,
+            dashpot,
+            kernels,
+            pos,
+            rot,
+            vel,
+            w,
+        } = *inp;
+        let damped = params.beam_damping_ratio > 0.0 && dashpot.len() == net.len();
+        let fast = kernels.len() == net.len();
+        for (o, load_out) in loads.iter_mut().enumerate() {
+            let k = first + o;
             if !net.intact[k] {
                 *load_out = EndLoads::default();
-                return None;
+                continue;
             }
             let (i, j) = (net.a[k] as usize, net.b[k] as usize);
             // The kernel when every beam has one (grains bonded in their reference
             // orientation), the general element otherwise.
-            let (d, mut load, criterion) = if let Some(kernel) = kernels.get(k) {
+            let (d, mut load, criterion) = if fast {
+                let kernel = &kernels[k];
                 let d = deformation_fast(kernel, pos[i], &rot[i], pos[j], &rot[j]);
                 let criterion = params
                     .breaking
@@ -392,12 +413,111 @@ fn beam_loads(
                 load.moment_b -= spin;
             }
             *load_out = EndLoads::from(load);
-            // Ordered collection: the same list for any thread count.
-            criterion
-                .filter(|&(v, _)| v > 1.0)
-                .map(|(_, dominant)| (k, dominant))
+            if let Some((v, dominant)) = criterion
+                && v > 1.0
+            {
+                over.push((k, dominant));
+            }
+        }
+    }
+}
+
+/// Loads of every beam for grains at `pos` with orientations `q`, velocities `vel` and
+/// angular velocities `w`, computed in parallel into `loads`; returns the beams whose breaking
+/// criterion exceeds 1, in beam order, with the term that dominated (found in the same pass,
+/// so that no per-beam criterion is stored and read again). `rot` holds the grains' rotation
+/// matrices if `rot_ready`, else it is filled with them first.
+#[allow(clippy::too_many_arguments)]
+fn beam_loads(
+    net: &BeamNetwork,
+    params: &EngineParams,
+    dashpot: &[[f64; 2]],
+    kernels: &[BeamKernel],
+    pos: &[Vector3<f64>],
+    q: &[UnitQuaternion<f64>],
+    vel: &[Vector3<f64>],
+    w: &[Vector3<f64>],
+    rot: &mut Vec<Matrix3<f64>>,
+    rot_ready: bool,
+    loads: &mut [EndLoads],
+) -> Vec<(usize, Dominant)> {
+    // Each grain's orientation as a matrix once, not once per beam end.
+    if !rot_ready {
+        rot.resize(q.len(), Matrix3::identity());
+        rot.par_chunks_mut(GRAIN_CHUNK)
+            .zip(q.par_chunks(GRAIN_CHUNK))
+            .for_each(|(rot, q)| grains::rotation_matrices(rot, q));
+    }
+    let inp = BeamInputs {
+        net,
+        params,
+        dashpot,
+        kernels,
+        pos,
+        rot,
+        vel,
+        w,
+    };
+    // Fixed chunks, each a plain loop; the chunks' lists concatenated in chunk order are the
+    // same for any thread count.
+    const CHUNK: usize = 2048;
+    let per_chunk: Vec<Vec<(usize, Dominant)>> = loads
+        .par_chunks_mut(CHUNK)
+        .enumerate()
+        .map(|(c, chunk)| {
+            let mut over = Vec::new();
+            beam_chunk(&inp, c * CHUNK, chunk, &mut over);
+            over
         })
-        .collect()
+        .collect();
+    per_chunk.into_iter().flatten().collect()
+}
+
+wide_fn! {
+    /// The gather of the grains `first..first + force.len()`: each grain's external force,
+    /// its beams' loads in incidence order, then its contacts' in theirs (`contacts`: the
+    /// list and each pair's force on its first grain and moments on both).
+    fn gather_chunk(
+        first: usize,
+        force: &mut [Vector3<f64>],
+        moment: &mut [Vector3<f64>],
+        external: &[Vector3<f64>],
+        loads: &[EndLoads],
+        offsets: &[usize],
+        incidence: &[(u32, bool)],
+        contacts: Option<ContactLoads>,
+    ) {
+        for (o, (f_out, m_out)) in force.iter_mut().zip(moment.iter_mut()).enumerate() {
+            let i = first + o;
+            let mut f = external[i];
+            let mut m = Vector3::zeros();
+            for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
+                let load = &loads[k as usize];
+                if is_a {
+                    f += load.force_a;
+                    m += load.moment_a;
+                } else {
+                    f -= load.force_a;
+                    m += load.moment_b;
+                }
+            }
+            if let Some((cl, contact_force, contact_moment)) = contacts {
+                for &(k, first) in &cl.incidence[cl.offsets[i]..cl.offsets[i + 1]] {
+                    let c = contact_force[k as usize];
+                    let (m_first, m_second) = contact_moment[k as usize];
+                    if first {
+                        f += c;
+                        m += m_first;
+                    } else {
+                        f -= c;
+                        m += m_second;
+                    }
+                }
+            }
+            *f_out = f;
+            *m_out = m;
+        }
+    }
 }
 
 impl Engine {
@@ -497,43 +617,22 @@ impl Engine {
         let with_contacts = self.params.contacts.is_some()
             && contact_force.len() == cl.pairs.len()
             && contact_moment.len() == cl.pairs.len();
-        let loads = &self.loads;
-        let offsets = &self.offsets;
-        let incidence = &self.incidence;
         let external = &self.external_force;
         force
-            .par_iter_mut()
-            .zip(moment.par_iter_mut())
+            .par_chunks_mut(GRAIN_CHUNK)
+            .zip(moment.par_chunks_mut(GRAIN_CHUNK))
             .enumerate()
-            .with_min_len(256)
-            .for_each(|(i, (f_out, m_out))| {
-                let mut f = external[i];
-                let mut m = Vector3::zeros();
-                for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
-                    let load = &loads[k as usize];
-                    if is_a {
-                        f += load.force_a;
-                        m += load.moment_a;
-                    } else {
-                        f -= load.force_a;
-                        m += load.moment_b;
-                    }
-                }
-                if with_contacts {
-                    for &(k, first) in &cl.incidence[cl.offsets[i]..cl.offsets[i + 1]] {
-                        let c = contact_force[k as usize];
-                        let (m_first, m_second) = contact_moment[k as usize];
-                        if first {
-                            f += c;
-                            m += m_first;
-                        } else {
-                            f -= c;
-                            m += m_second;
-                        }
-                    }
-                }
-                *f_out = f;
-                *m_out = m;
+            .for_each(|(c, (force, moment))| {
+                gather_chunk(
+                    c * GRAIN_CHUNK,
+                    force,
+                    moment,
+                    external,
+                    &self.loads,
+                    &self.offsets,
+                    &self.incidence,
+                    with_contacts.then_some((cl, contact_force, contact_moment)),
+                )
             });
     }
 
@@ -574,6 +673,7 @@ impl Engine {
                 &vel,
                 &w,
                 &mut engine.rot,
+                false,
                 &mut engine.loads,
             );
             engine.update_contacts(&pos, &vel, &w, false);
@@ -847,7 +947,7 @@ impl Engine {
             b.pos[i] += v[i] * dt;
             b.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.q[i];
         }
-        let breaks = self.evaluate(&v, &w);
+        let breaks = self.evaluate(&v, &w, false);
         let b = &mut self.bodies;
         for i in 0..n {
             if !b.fixed[i] {
@@ -864,7 +964,12 @@ impl Engine {
     /// Steps 2–4 of a step at the current positions and orientations, with velocities
     /// `velocity` and angular velocities `spin`: beam loads, breaking, contacts, and the
     /// fixed-order gather into `force` and `moment`. Returns the beams that broke.
-    fn evaluate(&mut self, velocity: &[Vector3<f64>], spin: &[Vector3<f64>]) -> Vec<BeamBreak> {
+    fn evaluate(
+        &mut self,
+        velocity: &[Vector3<f64>],
+        spin: &[Vector3<f64>],
+        rot_ready: bool,
+    ) -> Vec<BeamBreak> {
         // Beam loads, one entry per beam.
         let b = &self.bodies;
         let over = beam_loads(
@@ -877,6 +982,7 @@ impl Engine {
             velocity,
             spin,
             &mut self.rot,
+            rot_ready,
             &mut self.loads,
         );
 
@@ -939,111 +1045,91 @@ impl Engine {
         // 1. Predict; keep the old state of what the corrector needs. Grain by grain, in
         // parallel (each grain's arithmetic is the same whatever the thread).
         let mut scratch = std::mem::take(&mut self.scratch);
-        scratch.old_q.clone_from(&self.bodies.q);
-        scratch.old_w.clone_from(&self.bodies.w0);
-        scratch.forward.resize(n, Vector3::zeros());
+        // The state at the start of the step moves to the scratch buffers (the corrector
+        // needs it); the predictor writes the new orientations and angular velocities.
         let b = &mut self.bodies;
-        b.pos
-            .par_iter_mut()
-            .zip(b.x1.par_iter_mut())
-            .zip(b.x2.par_iter_mut())
-            .zip(b.x3.par_iter())
-            .with_min_len(512)
-            .for_each(|(((p, x1), x2), x3)| {
-                *p += *x1 + *x2 + *x3;
-                *x1 += 2.0 * *x2 + 3.0 * *x3;
-                *x2 += 3.0 * *x3;
-            });
-        // The rotation over the step from the Taylor series of ω at its start (the integral of
-        // the predictor's polynomial): `Δt (y0 + y1/2 + y2/3 + y3/4)`.
-        scratch
-            .forward
-            .par_iter_mut()
-            .zip(b.q.par_iter_mut())
-            .zip(b.w0.par_iter_mut())
-            .zip(b.w1.par_iter_mut())
-            .zip(b.w2.par_iter_mut())
-            .zip(b.w3.par_iter())
-            .with_min_len(512)
-            .for_each(|(((((f, q), w0), w1), w2), w3)| {
-                *f = (*w0 + *w1 / 2.0 + *w2 / 3.0 + *w3 / 4.0) * dt;
-                *w0 += *w1 + *w2 + *w3;
-                *w1 += 2.0 * *w2 + 3.0 * *w3;
-                *w2 += 3.0 * *w3;
-                *q = UnitQuaternion::from_scaled_axis(*f) * *q;
-            });
-
-        // 2.–4. Loads, breaking and gather at the predicted state.
+        scratch.old_q.resize(n, UnitQuaternion::identity());
+        scratch.old_w.resize(n, Vector3::zeros());
+        std::mem::swap(&mut b.q, &mut scratch.old_q);
+        std::mem::swap(&mut b.w0, &mut scratch.old_w);
+        scratch.forward.resize(n, Vector3::zeros());
         scratch.velocity.resize(n, Vector3::zeros());
-        scratch
-            .velocity
-            .par_iter_mut()
-            .zip(self.bodies.x1.par_iter())
-            .for_each(|(v, x)| *v = x / dt);
-        scratch.spin.clone_from(&self.bodies.w0);
-        let breaks = self.evaluate(&scratch.velocity, &scratch.spin);
+        self.rot.resize(n, Matrix3::identity());
+        let c = GRAIN_CHUNK;
+        let (old_q, old_w) = (&scratch.old_q, &scratch.old_w);
+        (
+            (
+                b.pos.par_chunks_mut(c),
+                b.x1.par_chunks_mut(c),
+                b.x2.par_chunks_mut(c),
+                b.x3.par_chunks(c),
+                scratch.velocity.par_chunks_mut(c),
+            ),
+            b.q.par_chunks_mut(c),
+            old_q.par_chunks(c),
+            b.w0.par_chunks_mut(c),
+            old_w.par_chunks(c),
+            b.w1.par_chunks_mut(c),
+            b.w2.par_chunks_mut(c),
+            b.w3.par_chunks(c),
+            scratch.forward.par_chunks_mut(c),
+            self.rot.par_chunks_mut(c),
+        )
+            .into_par_iter()
+            .for_each(
+                |((p, x1, x2, x3, vel), q, q_old, w0, w_old, w1, w2, w3, fwd, rot)| {
+                    grains::predict(
+                        dt, p, x1, x2, x3, vel, q, q_old, w0, w_old, w1, w2, w3, fwd, rot,
+                    )
+                },
+            );
+
+        // 2.–4. Loads, breaking and gather at the predicted state (whose rotation matrices
+        // the predictor left in `rot`).
+        let spin = std::mem::take(&mut self.bodies.w0);
+        let breaks = self.evaluate(&scratch.velocity, &spin, true);
+        self.bodies.w0 = spin;
 
         // 5. Correct.
         let b = &mut self.bodies;
         let (force, moment) = (&self.force, &self.moment);
-        b.pos
-            .par_iter_mut()
-            .zip(b.x1.par_iter_mut())
-            .zip(b.x2.par_iter_mut())
-            .zip(b.x3.par_iter_mut())
-            .zip(b.fixed.par_iter())
-            .zip(force.par_iter().zip(b.mass.par_iter()))
-            .with_min_len(512)
-            .for_each(|(((((p, x1), x2), x3), fixed), (f, m))| {
-                if *fixed {
-                    // Prescribed motion: undo the prediction's change of velocity.
-                    *x1 -= 2.0 * *x2 + 3.0 * *x3;
-                    *x2 = Vector3::zeros();
-                    *x3 = Vector3::zeros();
-                    return;
-                }
-                let delta = f / *m * (0.5 * dt * dt) - *x2;
-                *p += GEAR_C[0] * delta;
-                *x1 += GEAR_C[1] * delta;
-                *x2 += GEAR_C[2] * delta;
-                *x3 += GEAR_C[3] * delta;
-            });
         let (old_q, old_w, forward) = (&scratch.old_q, &scratch.old_w, &scratch.forward);
-        b.q.par_iter_mut()
-            .zip(b.w0.par_iter_mut())
-            .zip(b.w1.par_iter_mut())
-            .zip(b.w2.par_iter_mut())
-            .zip(b.w3.par_iter_mut())
-            .zip(
-                b.fixed
-                    .par_iter()
-                    .zip(moment.par_iter().zip(b.inertia.par_iter())),
-            )
-            .zip(
-                old_q
-                    .par_iter()
-                    .zip(old_w.par_iter().zip(forward.par_iter())),
-            )
-            .with_min_len(512)
+        (
+            (
+                b.pos.par_chunks_mut(c),
+                b.x1.par_chunks_mut(c),
+                b.x2.par_chunks_mut(c),
+                b.x3.par_chunks_mut(c),
+                b.fixed.par_chunks(c),
+                force.par_chunks(c),
+                b.mass.par_chunks(c),
+            ),
+            (
+                b.q.par_chunks_mut(c),
+                b.w0.par_chunks_mut(c),
+                b.w1.par_chunks_mut(c),
+                b.w2.par_chunks_mut(c),
+                b.w3.par_chunks_mut(c),
+                moment.par_chunks(c),
+                b.inertia.par_chunks(c),
+            ),
+            (
+                old_q.par_chunks(c),
+                old_w.par_chunks(c),
+                forward.par_chunks(c),
+            ),
+        )
+            .into_par_iter()
             .for_each(
-                |((((((q, w0), w1), w2), w3), (fixed, (m, inertia))), (q_old, (w_old, fwd)))| {
-                    if *fixed {
-                        *w1 = Vector3::zeros();
-                        *w2 = Vector3::zeros();
-                        *w3 = Vector3::zeros();
-                        *w0 = *w_old;
-                        *q = UnitQuaternion::from_scaled_axis(*w_old * dt) * *q_old;
-                        return;
-                    }
-                    let delta = m / *inertia * dt - *w1;
-                    *w0 += GEAR_C_FIRST_ORDER[0] * delta;
-                    *w1 += GEAR_C_FIRST_ORDER[1] * delta;
-                    *w2 += GEAR_C_FIRST_ORDER[2] * delta;
-                    *w3 += GEAR_C_FIRST_ORDER[3] * delta;
-                    // The mean of the forward series from the start and the backward series
-                    // from the corrected end of the step: fourth order in Δt.
-                    let backward = (*w0 - *w1 / 2.0 + *w2 / 3.0 - *w3 / 4.0) * dt;
-                    *q = UnitQuaternion::from_scaled_axis((*fwd + backward) * 0.5) * *q_old;
+                |(
+                    (p, x1, x2, x3, fixed, f, m),
+                    (q, w0, w1, w2, w3, tq, inertia),
+                    (q_old, w_old, fwd),
+                )| {
+                    grains::correct(
+                        dt, p, x1, x2, x3, fixed, f, m, q, w0, w1, w2, w3, tq, inertia, q_old,
+                        w_old, fwd,
+                    )
                 },
             );
         self.scratch = scratch;

@@ -1,0 +1,130 @@
+//! The per-grain halves of the Gear step (model.md §5) over one chunk of grains, each a
+//! plain loop compiled for AVX2 where the CPU has it (see [`super::wide`]). Every grain's
+//! arithmetic is its own, so the chunking changes no bit.
+
+use nalgebra::{Matrix3, UnitQuaternion, Vector3};
+
+use super::wide::wide_fn;
+use crate::integrate::gear::{GEAR_C, GEAR_C_FIRST_ORDER};
+
+type V3 = Vector3<f64>;
+
+wide_fn! {
+    /// The predictor of every grain of a chunk, in one pass over its state: positions and
+    /// scaled derivatives by Pascal's triangle, the velocities `x1/Δt`; the angular-velocity
+    /// derivatives by Pascal's triangle from `w_old` (the angular velocities at the start of
+    /// the step) into `w0`; the orientation `q_old` turned by the rotation over the step from
+    /// the Taylor series of ω at its start (the integral of the predictor's polynomial),
+    /// `Δt (y0 + y1/2 + y2/3 + y3/4)`, kept in `forward` for the corrector, into `q`, and
+    /// its rotation matrix into `rot`.
+    pub(super) fn predict(
+        dt: f64,
+        p: &mut [V3],
+        x1: &mut [V3],
+        x2: &mut [V3],
+        x3: &[V3],
+        vel: &mut [V3],
+        q: &mut [UnitQuaternion<f64>],
+        q_old: &[UnitQuaternion<f64>],
+        w0: &mut [V3],
+        w_old: &[V3],
+        w1: &mut [V3],
+        w2: &mut [V3],
+        w3: &[V3],
+        forward: &mut [V3],
+        rot: &mut [Matrix3<f64>],
+    ) {
+        // Every slice cut to the chunk's length, so that the loop carries no bounds checks.
+        let n = p.len();
+        let (x1, x2, x3, vel) = (&mut x1[..n], &mut x2[..n], &x3[..n], &mut vel[..n]);
+        let (q, q_old, w0, w_old) = (&mut q[..n], &q_old[..n], &mut w0[..n], &w_old[..n]);
+        let (w1, w2, w3) = (&mut w1[..n], &mut w2[..n], &w3[..n]);
+        let (forward, rot) = (&mut forward[..n], &mut rot[..n]);
+        for i in 0..n {
+            p[i] += x1[i] + x2[i] + x3[i];
+            x1[i] += 2.0 * x2[i] + 3.0 * x3[i];
+            x2[i] += 3.0 * x3[i];
+            vel[i] = x1[i] / dt;
+            let f = (w_old[i] + w1[i] / 2.0 + w2[i] / 3.0 + w3[i] / 4.0) * dt;
+            forward[i] = f;
+            w0[i] = w_old[i] + (w1[i] + w2[i] + w3[i]);
+            w1[i] += 2.0 * w2[i] + 3.0 * w3[i];
+            w2[i] += 3.0 * w3[i];
+            q[i] = UnitQuaternion::from_scaled_axis(f) * q_old[i];
+            rot[i] = q[i].to_rotation_matrix().into_inner();
+        }
+    }
+}
+
+wide_fn! {
+    /// Each grain's orientation as a rotation matrix.
+    pub(super) fn rotation_matrices(rot: &mut [Matrix3<f64>], q: &[UnitQuaternion<f64>]) {
+        for (r, q) in rot.iter_mut().zip(q) {
+            *r = q.to_rotation_matrix().into_inner();
+        }
+    }
+}
+
+wide_fn! {
+    /// The corrector of every grain of a chunk, in one pass: translation for forces `f` on
+    /// masses `m`, rotation for moments `tq` on moments of inertia `inertia` from the
+    /// orientations `q_old` and angular velocities `w_old` at the start of the step and the
+    /// predictor's `forward` rotations. A fixed grain keeps its prescribed velocity and
+    /// angular velocity.
+    pub(super) fn correct(
+        dt: f64,
+        p: &mut [V3],
+        x1: &mut [V3],
+        x2: &mut [V3],
+        x3: &mut [V3],
+        fixed: &[bool],
+        f: &[V3],
+        m: &[f64],
+        q: &mut [UnitQuaternion<f64>],
+        w0: &mut [V3],
+        w1: &mut [V3],
+        w2: &mut [V3],
+        w3: &mut [V3],
+        tq: &[V3],
+        inertia: &[f64],
+        q_old: &[UnitQuaternion<f64>],
+        w_old: &[V3],
+        forward: &[V3],
+    ) {
+        // Every slice cut to the chunk's length, so that the loop carries no bounds checks.
+        let n = p.len();
+        let (x1, x2, x3, fixed, f, m) =
+            (&mut x1[..n], &mut x2[..n], &mut x3[..n], &fixed[..n], &f[..n], &m[..n]);
+        let (q, w0, w1, w2, w3) = (&mut q[..n], &mut w0[..n], &mut w1[..n], &mut w2[..n], &mut w3[..n]);
+        let (tq, inertia, q_old, w_old, forward) =
+            (&tq[..n], &inertia[..n], &q_old[..n], &w_old[..n], &forward[..n]);
+        for i in 0..n {
+            if fixed[i] {
+                // Prescribed motion: undo the prediction's change of velocity.
+                x1[i] -= 2.0 * x2[i] + 3.0 * x3[i];
+                x2[i] = Vector3::zeros();
+                x3[i] = Vector3::zeros();
+                w1[i] = Vector3::zeros();
+                w2[i] = Vector3::zeros();
+                w3[i] = Vector3::zeros();
+                w0[i] = w_old[i];
+                q[i] = UnitQuaternion::from_scaled_axis(w_old[i] * dt) * q_old[i];
+                continue;
+            }
+            let delta = f[i] / m[i] * (0.5 * dt * dt) - x2[i];
+            p[i] += GEAR_C[0] * delta;
+            x1[i] += GEAR_C[1] * delta;
+            x2[i] += GEAR_C[2] * delta;
+            x3[i] += GEAR_C[3] * delta;
+            let delta = tq[i] / inertia[i] * dt - w1[i];
+            w0[i] += GEAR_C_FIRST_ORDER[0] * delta;
+            w1[i] += GEAR_C_FIRST_ORDER[1] * delta;
+            w2[i] += GEAR_C_FIRST_ORDER[2] * delta;
+            w3[i] += GEAR_C_FIRST_ORDER[3] * delta;
+            // The mean of the forward series from the start and the backward series from the
+            // corrected end of the step: fourth order in Δt.
+            let backward = (w0[i] - w1[i] / 2.0 + w2[i] / 3.0 - w3[i] / 4.0) * dt;
+            q[i] = UnitQuaternion::from_scaled_axis((forward[i] + backward) * 0.5) * q_old[i];
+        }
+    }
+}
