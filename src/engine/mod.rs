@@ -372,17 +372,31 @@ wide_fn! {
         } = *inp;
         let damped = params.beam_damping_ratio > 0.0 && dashpot.len() == net.len();
         let fast = kernels.len() == net.len();
-        for (o, load_out) in loads.iter_mut().enumerate() {
+        // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
+        // so that the loop checks only the two grain indices of each beam.
+        let n = loads.len();
+        let beams = first..first + n;
+        let (ends_a, ends_b, intact) = (
+            &net.a[beams.clone()],
+            &net.b[beams.clone()],
+            &net.intact[beams.clone()],
+        );
+        let kernels = if fast { &kernels[beams.clone()] } else { &[] };
+        let dashpot = if damped { &dashpot[beams] } else { &[] };
+        let grains = pos.len();
+        let (rot, vel, w) = (&rot[..grains], &vel[..grains], &w[..grains]);
+        for o in 0..n {
             let k = first + o;
-            if !net.intact[k] {
+            let load_out = &mut loads[o];
+            if !intact[o] {
                 *load_out = EndLoads::default();
                 continue;
             }
-            let (i, j) = (net.a[k] as usize, net.b[k] as usize);
+            let (i, j) = (ends_a[o] as usize, ends_b[o] as usize);
             // The kernel when every beam has one (grains bonded in their reference
             // orientation), the general element otherwise.
             let (d, mut load, criterion) = if fast {
-                let kernel = &kernels[k];
+                let kernel = &kernels[o];
                 let d = deformation_fast(kernel, pos[i], &rot[i], pos[j], &rot[j]);
                 let criterion = params
                     .breaking
@@ -400,7 +414,7 @@ wide_fn! {
             };
             if damped {
                 // Dashpots on the elongation rate and on the relative angular velocity.
-                let [c_axial, c_spin] = dashpot[k];
+                let [c_axial, c_spin] = dashpot[o];
                 let axial = d.axis * (c_axial * (vel[j] - vel[i]).dot(&d.axis));
                 let spin = if params.beam_damping_rotation {
                     (w[j] - w[i]) * c_spin
