@@ -1,8 +1,9 @@
 //! Progress reporting, as a trait the physics calls and the command line implements (a bar
 //! on a terminal, plain lines in CI logs), so the library never draws anything itself.
 
-/// Receives progress of a long stage.
-pub trait Progress {
+/// Receives progress of a long stage. `Send`, so that a long stage can run on a worker of
+/// the thread pool.
+pub trait Progress: Send {
     /// A stage starts; `total` units of work are expected.
     fn start(&mut self, stage: &str, total: u64);
     /// `done` of `total` units are finished; `message` says what is being done.

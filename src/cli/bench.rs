@@ -103,10 +103,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
             for _ in 0..20 {
                 run.step();
             }
+            // On a worker of the pool, as `Compression::run` steps.
             let t = Instant::now();
-            for _ in 0..args.steps {
-                run.step();
-            }
+            rayon::scope(|_| {
+                for _ in 0..args.steps {
+                    run.step();
+                }
+            });
             let secs = t.elapsed().as_secs_f64();
             let threads = rayon::current_num_threads();
             let ns = secs * 1e9 / (args.steps as f64 * beams as f64);

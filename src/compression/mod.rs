@@ -122,7 +122,8 @@ pub struct CompressionState {
 }
 
 /// Sees the run as it goes (the telemetry's entry point). Every method has an empty default.
-pub trait Observer {
+/// `Send`, so that the run can go on a worker of the thread pool.
+pub trait Observer: Send {
     /// After every step, with the beams that broke in it.
     fn step(&mut self, _run: &Compression, _breaks: &[BeamBreak]) {}
     /// After every recorded row of the stress–strain curve.
@@ -536,7 +537,20 @@ impl Compression {
 
     /// Runs until the stop rule ends it, reporting progress in strain (`max_strain` = 100 %)
     /// and handing every step to `observer`.
+    ///
+    /// The steps run on a worker of the current thread pool, not on the calling thread: a
+    /// step has several parallel loops, and each one started from outside the pool would
+    /// hand its work to a sleeping worker and wait to be woken (≈ 10 % of a one-thread step).
     pub fn run(
+        &mut self,
+        progress: &mut dyn Progress,
+        observer: &mut dyn Observer,
+    ) -> CompressionRecord {
+        rayon::scope(|_| self.run_on_this_thread(progress, observer))
+    }
+
+    /// [`Compression::run`] on the calling thread.
+    fn run_on_this_thread(
         &mut self,
         progress: &mut dyn Progress,
         observer: &mut dyn Observer,

@@ -112,7 +112,18 @@ struct GrainParams {
 
 /// Builds the sample by sequential sedimentation, for the configuration's seed. The
 /// packing depends on the configuration alone, not on the number of threads.
+///
+/// It runs on a worker of the current thread pool (every batch of grains is a parallel
+/// loop, which from outside the pool would wait each time for a worker to wake).
 pub fn sediment(config: &Config, progress: &mut dyn Progress) -> (Packing, SedimentationReport) {
+    rayon::scope(|_| sediment_on_this_thread(config, progress))
+}
+
+/// [`sediment`] on the calling thread.
+fn sediment_on_this_thread(
+    config: &Config,
+    progress: &mut dyn Progress,
+) -> (Packing, SedimentationReport) {
     let s = &config.sample;
     let d = &config.sedimentation;
     let r_max = s.radius_ratio;
