@@ -294,6 +294,17 @@ type ContactLoads<'a> = (
     &'a [(Vector3<f64>, Vector3<f64>)],
 );
 
+/// The contacts' loads for the gather, if contacts are on and their loads are current.
+fn contact_loads<'a>(
+    params: &EngineParams,
+    cl: &'a ContactList,
+    force: &'a [Vector3<f64>],
+    moment: &'a [(Vector3<f64>, Vector3<f64>)],
+) -> Option<ContactLoads<'a>> {
+    (params.contacts.is_some() && force.len() == cl.pairs.len() && moment.len() == cl.pairs.len())
+        .then_some((cl, force, moment))
+}
+
 /// One contact's force on its first grain, its moments on the two grains, and its updated
 /// tangential history.
 type ContactResult = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
@@ -625,12 +636,12 @@ impl Engine {
 
     /// [`Engine::gather`] into `force` and `moment` (one entry per grain).
     fn gather_into(&self, force: &mut [Vector3<f64>], moment: &mut [Vector3<f64>]) {
-        let contact_force = &self.contact_force;
-        let contact_moment = &self.contact_moment;
-        let cl = &self.contact_list;
-        let with_contacts = self.params.contacts.is_some()
-            && contact_force.len() == cl.pairs.len()
-            && contact_moment.len() == cl.pairs.len();
+        let contacts = contact_loads(
+            &self.params,
+            &self.contact_list,
+            &self.contact_force,
+            &self.contact_moment,
+        );
         let external = &self.external_force;
         force
             .par_chunks_mut(GRAIN_CHUNK)
@@ -645,7 +656,7 @@ impl Engine {
                     &self.loads,
                     &self.offsets,
                     &self.incidence,
-                    with_contacts.then_some((cl, contact_force, contact_moment)),
+                    contacts,
                 )
             });
     }
@@ -961,7 +972,7 @@ impl Engine {
             b.pos[i] += v[i] * dt;
             b.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.q[i];
         }
-        let breaks = self.evaluate(&v, &w, false);
+        let breaks = self.evaluate(&v, &w, false, true);
         let b = &mut self.bodies;
         for i in 0..n {
             if !b.fixed[i] {
@@ -983,6 +994,7 @@ impl Engine {
         velocity: &[Vector3<f64>],
         spin: &[Vector3<f64>],
         rot_ready: bool,
+        gather: bool,
     ) -> Vec<BeamBreak> {
         // Beam loads, one entry per beam.
         let b = &self.bodies;
@@ -1031,17 +1043,19 @@ impl Engine {
             self.bodies.pos = positions;
         }
 
-        // Gather per grain in a fixed order.
-        let (mut force, mut moment) = (
-            std::mem::take(&mut self.force),
-            std::mem::take(&mut self.moment),
-        );
-        let n = self.bodies.len();
-        force.resize(n, Vector3::zeros());
-        moment.resize(n, Vector3::zeros());
-        self.gather_into(&mut force, &mut moment);
-        self.force = force;
-        self.moment = moment;
+        // Gather per grain in a fixed order (unless the caller does it with its corrector).
+        if gather {
+            let (mut force, mut moment) = (
+                std::mem::take(&mut self.force),
+                std::mem::take(&mut self.moment),
+            );
+            let n = self.bodies.len();
+            force.resize(n, Vector3::zeros());
+            moment.resize(n, Vector3::zeros());
+            self.gather_into(&mut force, &mut moment);
+            self.force = force;
+            self.moment = moment;
+        }
         breaks
     }
 
@@ -1098,15 +1112,25 @@ impl Engine {
                 },
             );
 
-        // 2.–4. Loads, breaking and gather at the predicted state (whose rotation matrices
-        // the predictor left in `rot`).
+        // 2.–3. Loads and breaking at the predicted state (whose rotation matrices the
+        // predictor left in `rot`).
         let spin = std::mem::take(&mut self.bodies.w0);
-        let breaks = self.evaluate(&scratch.velocity, &spin, true);
+        let breaks = self.evaluate(&scratch.velocity, &spin, true, false);
         self.bodies.w0 = spin;
 
-        // 5. Correct.
+        // 4.–5. Gather and correct, chunk by chunk in one parallel pass.
+        self.force.resize(n, Vector3::zeros());
+        self.moment.resize(n, Vector3::zeros());
+        let contacts = contact_loads(
+            &self.params,
+            &self.contact_list,
+            &self.contact_force,
+            &self.contact_moment,
+        );
+        let (loads, offsets, incidence) = (&self.loads, &self.offsets, &self.incidence);
+        let external = &self.external_force;
         let b = &mut self.bodies;
-        let (force, moment) = (&self.force, &self.moment);
+        let (force, moment) = (&mut self.force, &mut self.moment);
         let (old_q, old_w, forward) = (&scratch.old_q, &scratch.old_w, &scratch.forward);
         (
             (
@@ -1115,7 +1139,7 @@ impl Engine {
                 b.x2.par_chunks_mut(c),
                 b.x3.par_chunks_mut(c),
                 b.fixed.par_chunks(c),
-                force.par_chunks(c),
+                force.par_chunks_mut(c),
                 b.mass.par_chunks(c),
             ),
             (
@@ -1124,7 +1148,7 @@ impl Engine {
                 b.w1.par_chunks_mut(c),
                 b.w2.par_chunks_mut(c),
                 b.w3.par_chunks_mut(c),
-                moment.par_chunks(c),
+                moment.par_chunks_mut(c),
                 b.inertia.par_chunks(c),
             ),
             (
@@ -1134,12 +1158,26 @@ impl Engine {
             ),
         )
             .into_par_iter()
+            .enumerate()
             .for_each(
                 |(
-                    (p, x1, x2, x3, fixed, f, m),
-                    (q, w0, w1, w2, w3, tq, inertia),
-                    (q_old, w_old, fwd),
+                    chunk,
+                    (
+                        (p, x1, x2, x3, fixed, f, m),
+                        (q, w0, w1, w2, w3, tq, inertia),
+                        (q_old, w_old, fwd),
+                    ),
                 )| {
+                    gather_chunk(
+                        chunk * c,
+                        f,
+                        tq,
+                        external,
+                        loads,
+                        offsets,
+                        incidence,
+                        contacts,
+                    );
                     grains::correct(
                         dt, p, x1, x2, x3, fixed, f, m, q, w0, w1, w2, w3, tq, inertia, q_old,
                         w_old, fwd,
