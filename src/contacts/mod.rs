@@ -95,7 +95,13 @@ impl ContactList {
             || pos
                 .par_iter()
                 .zip(&self.built_at)
-                .any(|(p, q)| (p - q).norm_squared() > 0.25 * skin * skin)
+                .any(|(p, q)| (p - q).norm_squared() > Self::reach2(skin))
+    }
+
+    /// The squared distance a grain may move from where the list was built before the list
+    /// is stale: half the skin, squared.
+    pub fn reach2(skin: f64) -> f64 {
+        0.25 * skin * skin
     }
 
     /// Whether the list has been built at all.

@@ -16,8 +16,13 @@ wide_fn! {
     /// the step) into `w0`; the orientation `q_old` turned by the rotation over the step from
     /// the Taylor series of ω at its start (the integral of the predictor's polynomial),
     /// `Δt (y0 + y1/2 + y2/3 + y3/4)`, kept in `forward` for the corrector, into `q`, and
-    /// its rotation matrix into `rot`.
+    /// its rotation matrix into `rot`. `first` is the chunk's first grain; returns whether
+    /// some grain is now farther than `√reach2` from where the contact list was built
+    /// (`built_at`, all grains; empty: not asked).
     pub(super) fn predict(
+        first: usize,
+        built_at: &[V3],
+        reach2: f64,
         dt: f64,
         p: &mut [V3],
         x1: &mut [V3],
@@ -33,13 +38,19 @@ wide_fn! {
         w3: &[V3],
         forward: &mut [V3],
         rot: &mut [Matrix3<f64>],
-    ) {
+    ) -> bool {
         // Every slice cut to the chunk's length, so that the loop carries no bounds checks.
         let n = p.len();
         let (x1, x2, x3, vel) = (&mut x1[..n], &mut x2[..n], &x3[..n], &mut vel[..n]);
         let (q, q_old, w0, w_old) = (&mut q[..n], &q_old[..n], &mut w0[..n], &w_old[..n]);
         let (w1, w2, w3) = (&mut w1[..n], &mut w2[..n], &w3[..n]);
         let (forward, rot) = (&mut forward[..n], &mut rot[..n]);
+        let built_at = if built_at.is_empty() {
+            built_at
+        } else {
+            &built_at[first..first + n]
+        };
+        let mut moved = false;
         for i in 0..n {
             p[i] += x1[i] + x2[i] + x3[i];
             x1[i] += 2.0 * x2[i] + 3.0 * x3[i];
@@ -53,6 +64,11 @@ wide_fn! {
             q[i] = UnitQuaternion::from_scaled_axis(f) * q_old[i];
             rot[i] = q[i].to_rotation_matrix().into_inner();
         }
+        // The contact list's staleness test, while the new positions are at hand.
+        for (p, q) in p.iter().zip(built_at) {
+            moved |= (p - q).norm_squared() > reach2;
+        }
+        moved
     }
 }
 

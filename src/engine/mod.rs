@@ -294,6 +294,27 @@ type ContactLoads<'a> = (
     &'a [(Vector3<f64>, Vector3<f64>)],
 );
 
+/// What [`Engine::evaluate`] may skip because its caller did it.
+#[derive(Debug, Clone, Copy)]
+struct Evaluation {
+    /// `rot` holds the rotation matrices of the orientations evaluated at.
+    rot_ready: bool,
+    /// Gather the loads into `force` and `moment` (else the caller does).
+    gather: bool,
+    /// Whether the contact list is stale, if the caller knows.
+    stale: Option<bool>,
+}
+
+impl Default for Evaluation {
+    fn default() -> Self {
+        Evaluation {
+            rot_ready: false,
+            gather: true,
+            stale: None,
+        }
+    }
+}
+
 /// The contacts' loads for the gather, if contacts are on and their loads are current.
 fn contact_loads<'a>(
     params: &EngineParams,
@@ -554,11 +575,12 @@ impl Engine {
         vel: &[Vector3<f64>],
         w: &[Vector3<f64>],
         commit: bool,
+        stale: Option<bool>,
     ) {
         let Some(cp) = self.params.contacts else {
             return;
         };
-        if self.contact_list.stale(pos, cp.skin) {
+        if stale.unwrap_or_else(|| self.contact_list.stale(pos, cp.skin)) {
             let bonded = &self.bonded;
             self.contact_list
                 .rebuild(pos, &self.bodies.radius, cp.skin, |a, b| {
@@ -701,7 +723,7 @@ impl Engine {
                 false,
                 &mut engine.loads,
             );
-            engine.update_contacts(&pos, &vel, &w, false);
+            engine.update_contacts(&pos, &vel, &w, false, None);
             let (f, m) = engine.gather();
             let b = &engine.bodies;
             let a: Vec<Vector3<f64>> = (0..n).map(|i| f[i] / b.mass[i]).collect();
@@ -972,7 +994,7 @@ impl Engine {
             b.pos[i] += v[i] * dt;
             b.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.q[i];
         }
-        let breaks = self.evaluate(&v, &w, false, true);
+        let breaks = self.evaluate(&v, &w, Evaluation::default());
         let b = &mut self.bodies;
         for i in 0..n {
             if !b.fixed[i] {
@@ -993,8 +1015,7 @@ impl Engine {
         &mut self,
         velocity: &[Vector3<f64>],
         spin: &[Vector3<f64>],
-        rot_ready: bool,
-        gather: bool,
+        plan: Evaluation,
     ) -> Vec<BeamBreak> {
         // Beam loads, one entry per beam.
         let b = &self.bodies;
@@ -1008,7 +1029,7 @@ impl Engine {
             velocity,
             spin,
             &mut self.rot,
-            rot_ready,
+            plan.rot_ready,
             &mut self.loads,
         );
 
@@ -1039,12 +1060,12 @@ impl Engine {
         if self.params.contacts.is_some() {
             // Contacts see the same positions as the beams (breaking moves nothing).
             let positions = std::mem::take(&mut self.bodies.pos);
-            self.update_contacts(&positions, velocity, spin, true);
+            self.update_contacts(&positions, velocity, spin, true, plan.stale);
             self.bodies.pos = positions;
         }
 
         // Gather per grain in a fixed order (unless the caller does it with its corrector).
-        if gather {
+        if plan.gather {
             let (mut force, mut moment) = (
                 std::mem::take(&mut self.force),
                 std::mem::take(&mut self.moment),
@@ -1085,7 +1106,15 @@ impl Engine {
         self.rot.resize(n, Matrix3::identity());
         let c = GRAIN_CHUNK;
         let (old_q, old_w) = (&scratch.old_q, &scratch.old_w);
-        (
+        // The contact list's staleness is tested in the same pass.
+        let cl = &self.contact_list;
+        let skin = self.params.contacts.map(|cp| cp.skin);
+        let built_at: &[Vector3<f64>] = match skin {
+            Some(_) if cl.built_at.len() == n => &cl.built_at,
+            _ => &[],
+        };
+        let reach2 = skin.map_or(0.0, ContactList::reach2);
+        let moved = (
             (
                 b.pos.par_chunks_mut(c),
                 b.x1.par_chunks_mut(c),
@@ -1104,18 +1133,42 @@ impl Engine {
             self.rot.par_chunks_mut(c),
         )
             .into_par_iter()
-            .for_each(
-                |((p, x1, x2, x3, vel), q, q_old, w0, w_old, w1, w2, w3, fwd, rot)| {
+            .enumerate()
+            .map(
+                |(chunk, ((p, x1, x2, x3, vel), q, q_old, w0, w_old, w1, w2, w3, fwd, rot))| {
                     grains::predict(
-                        dt, p, x1, x2, x3, vel, q, q_old, w0, w_old, w1, w2, w3, fwd, rot,
+                        chunk * c,
+                        built_at,
+                        reach2,
+                        dt,
+                        p,
+                        x1,
+                        x2,
+                        x3,
+                        vel,
+                        q,
+                        q_old,
+                        w0,
+                        w_old,
+                        w1,
+                        w2,
+                        w3,
+                        fwd,
+                        rot,
                     )
                 },
-            );
+            )
+            .reduce(|| false, |a, b| a || b);
 
         // 2.–3. Loads and breaking at the predicted state (whose rotation matrices the
         // predictor left in `rot`).
         let spin = std::mem::take(&mut self.bodies.w0);
-        let breaks = self.evaluate(&scratch.velocity, &spin, true, false);
+        let plan = Evaluation {
+            rot_ready: true,
+            gather: false,
+            stale: (!built_at.is_empty()).then_some(moved),
+        };
+        let breaks = self.evaluate(&scratch.velocity, &spin, plan);
         self.bodies.w0 = spin;
 
         // 4.–5. Gather and correct, chunk by chunk in one parallel pass.
