@@ -15,6 +15,10 @@
 //! 5. correct (Gear), fixed grains excepted; orientations turn by the mean of the forward
 //!    (from the old state) and backward (from the corrected state) integrals of `ω(t)`.
 //!
+//! Steps 1 and 4–5 are one parallel pass over the grains each (`grains.rs`), step 2 one over
+//! the beams; every pass runs over fixed chunks, each a plain loop compiled for AVX2 where the
+//! CPU has it (`wide.rs`), with the same bits as the baseline instructions.
+//!
 //! [`Integrator::Verlet`] replaces 1 and 5 by the half kicks and the drift of velocity Verlet.
 //!
 //! Contacts between unbonded grains (see [`crate::contacts`]) join the gather; grains marked
