@@ -39,6 +39,10 @@ pub struct BenchArgs {
     /// Print one JSON object instead of text.
     #[arg(long)]
     json: bool,
+    /// Stage `step`: time the sample saved in DIR (by `crackle sample`) instead of making
+    /// one.
+    #[arg(long, value_name = "DIR")]
+    sample: Option<std::path::PathBuf>,
     /// Run the engine's hot loops as compiled for the baseline x86-64 instruction set, not
     /// their AVX2 instances (same bits, for measuring what AVX2 brings).
     #[arg(long)]
@@ -97,7 +101,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
             }
         }
         Stage::Step => {
-            let (packing, _) = sediment(&config, &mut Silent);
+            let packing = match &args.sample {
+                Some(dir) => crackle::io::read_packing(dir)?,
+                None => sediment(&config, &mut Silent).0,
+            };
             let mut run = crackle::experiment::prepare(&packing, &config)?;
             let beams = run.engine.net.len();
             for _ in 0..20 {
