@@ -44,7 +44,7 @@ use wide::wide_fn;
 pub use wide::{avx2_in_use, set_avx2};
 
 /// Grains per parallel chunk of the per-grain loops (each chunk a plain loop).
-const GRAIN_CHUNK: usize = 1024;
+const GRAIN_CHUNK: usize = 512;
 
 /// A beam that broke, as handed out of the step that broke it.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -510,7 +510,7 @@ fn beam_loads(
     };
     // Fixed chunks, each a plain loop; the chunks' lists concatenated in chunk order are the
     // same for any thread count.
-    const CHUNK: usize = 2048;
+    const CHUNK: usize = 1024;
     let per_chunk: Vec<Vec<(usize, Dominant)>> = loads
         .par_chunks_mut(CHUNK)
         .enumerate()
