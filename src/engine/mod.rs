@@ -636,7 +636,9 @@ impl Engine {
             .zip(moment.par_iter_mut())
             .zip(history_out.par_iter_mut())
             .zip(cl.pairs.par_iter().zip(cl.history.par_iter()))
-            .with_min_len(256)
+            // Split only a long list: a thousand contacts take less time than handing half
+            // of them to another thread (before the peak there are about that many).
+            .with_min_len(4096)
             .for_each(|(((f, m), h), (pair, history))| {
                 let (fc, m_i, m_j, h_new) = contact(pair, history);
                 *f = fc;
