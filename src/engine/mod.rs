@@ -374,6 +374,24 @@ fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64) -> Vec<[f64; 2]> {
         .collect()
 }
 
+/// How many beams ahead the beam loop asks for its upper grain's state.
+const PREFETCH_AHEAD: usize = 8;
+
+/// Asks the CPU to bring `x`'s cache line closer; changes nothing else.
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is a hint: it neither reads nor writes memory as far as the program
+    // is concerned, and `x` is a valid reference anyway.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            (x as *const T).cast::<i8>(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
 /// What the beam pass reads: the network, the grains' state at the evaluation point and the
 /// per-beam constants.
 struct BeamInputs<'a> {
@@ -423,6 +441,16 @@ wide_fn! {
         let (rot, vel, w) = (&rot[..grains], &vel[..grains], &w[..grains]);
         for o in 0..n {
             let k = first + o;
+            // The upper grain of a beam a few beams on is anywhere in the next layer up, out
+            // of the caches in a large sample: ask for it now.
+            if let Some(&ahead) = ends_b.get(o + PREFETCH_AHEAD) {
+                let j = (ahead as usize).min(grains - 1);
+                prefetch(&rot[j]);
+                prefetch(&rot[j].m33);
+                prefetch(&pos[j]);
+                prefetch(&vel[j]);
+                prefetch(&w[j]);
+            }
             let load_out = &mut loads[o];
             if !intact[o] {
                 *load_out = EndLoads::default();
