@@ -11,6 +11,8 @@
 
 use serde::{Deserialize, Serialize};
 
+pub use crate::bonds::beam::BreakingScope;
+pub use crate::contacts::TangentialLaw;
 use crate::error::ConfigError;
 
 /// The named starting points for a configuration.
@@ -78,6 +80,8 @@ pub struct Config {
     pub sedimentation: SedimentationConfig,
     /// Material constants of grains and cement (used from the bonding stage on).
     pub material: MaterialConfig,
+    /// Which Delaunay edges become beams, and when a beam breaks.
+    pub bonds: BondsConfig,
     /// The strain-controlled compression experiment.
     pub compression: CompressionConfig,
     /// Grouping of beam breaks into bursts.
@@ -93,6 +97,7 @@ impl Default for Config {
             sample: SampleConfig::default(),
             sedimentation: SedimentationConfig::default(),
             material: MaterialConfig::default(),
+            bonds: BondsConfig::default(),
             compression: CompressionConfig::default(),
             bursts: BurstConfig::default(),
         }
@@ -226,6 +231,44 @@ impl Default for MaterialConfig {
     }
 }
 
+/// The cement: which Delaunay edges become beams and when a beam breaks (paper §II.B, Eq. 8;
+/// model.md §2–§3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BondsConfig {
+    /// Beams only on the Delaunay edges with `l0 ≤ max_length_ratio · (R_i + R_j)`; 0 keeps
+    /// every edge (the paper's "along the edges of tetrahedrons"). Dimensionless, 0 or
+    /// [1, 100]. The Delaunay tetrahedralization of a cylinder of grains has long slivers on
+    /// its hull (edges up to the sample's height) that tie its skin together across cracks.
+    /// Default 0.
+    pub max_length_ratio: f64,
+    /// Which beams the breaking criterion applies to: `elongated`, `bending_always` or
+    /// `any_strain` (see [`BreakingScope`]). Default `elongated`.
+    pub breaking: BreakingScope,
+    /// Strain threshold `ε_th` of the criterion, dimensionless. Default 0.003 (the paper's).
+    pub strain_threshold: f64,
+    /// Bending threshold `Θ_th` of the criterion, degrees. Default 2 (the paper's).
+    pub bending_threshold_deg: f64,
+    /// Shape `k` of Weibull-distributed thresholds: when > 0 each beam's `ε_th` and `Θ_th`
+    /// are drawn independently from Weibull distributions of this shape whose scales are the
+    /// two thresholds above (as in Carmona et al. 2008, shapes 3 and 10), from the run's seed.
+    /// 0 (the default) gives every beam the same thresholds: the paper has only structural
+    /// disorder. Dimensionless, 0 or [0.5, 100].
+    pub weibull_shape: f64,
+}
+
+impl Default for BondsConfig {
+    fn default() -> Self {
+        BondsConfig {
+            max_length_ratio: 0.0,
+            breaking: BreakingScope::Elongated,
+            strain_threshold: 0.003,
+            bending_threshold_deg: 2.0,
+            weibull_shape: 0.0,
+        }
+    }
+}
+
 /// Strain-controlled uniaxial compression between clamped layers (paper §III, model.md §6).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -250,9 +293,28 @@ pub struct CompressionConfig {
     /// or on the elongation rate only (`false`, the paper's "added to the axial force").
     /// Default true.
     pub beam_damping_rotation: bool,
+    /// Kelvin–Voigt time `A_b` of the beams in units of the time step: the axial force becomes
+    /// `k (Δl + A_b Δl̇)` — the form of the contacts' dissipation (paper: "a dissipative
+    /// component … similar to the one used in the packing generation") — and, when
+    /// `beam_damping_rotation`, the moments gain `(EI/l0) A_b` times the relative angular
+    /// velocity of the ends. Adds to the dashpots of `beam_damping_ratio`. Dimensionless,
+    /// [0, 100]; default 0. Equal to `contact_damping_dt`, the beams damp as the contacts do.
+    pub beam_viscosity_dt: f64,
+    /// Cundall's non-viscous local damping of the free grains' motion (as in PFC and Yade):
+    /// each component of a grain's force and moment is reduced by `α |F|` against the sign
+    /// of its velocity (angular velocity). Dimensionless, [0, 1); default 0 (off). It drains
+    /// kinetic energy without a viscosity, so that a slowly loaded sample stays quasi-static.
+    pub local_damping: f64,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
     /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
     pub contact_damping_dt: f64,
+    /// The tangential contact force: `spring` (Cundall–Strack, with `tangential_ratio`) or
+    /// `viscous` (`−γ v_t`, with `tangential_viscosity`), both capped at `μ F_n`.
+    /// Default `spring`.
+    pub tangential_law: TangentialLaw,
+    /// The viscous law's `γ` as a fraction of `m_red/Δt` (`m_red` the pair's reduced mass):
+    /// `F_t = −tangential_viscosity · (m_red/Δt) · v_t`. Dimensionless, (0, 1]; default 0.1.
+    pub tangential_viscosity: f64,
     /// Tangential (Cundall–Strack) stiffness as a fraction of the Hertz tangent stiffness
     /// `1.5 k_p √ξ`, dimensionless. Default 2/7.
     pub tangential_ratio: f64,
@@ -296,7 +358,11 @@ impl Default for CompressionConfig {
             ramp_transits: 1.0,
             beam_damping_ratio: 0.0,
             beam_damping_rotation: true,
+            beam_viscosity_dt: 0.0,
+            local_damping: 0.0,
             contact_damping_dt: 2.0,
+            tangential_law: TangentialLaw::Spring,
+            tangential_viscosity: 0.1,
             tangential_ratio: 2.0 / 7.0,
             skin_rmin: 2.0,
             stop_stress_fraction: 0.02,
@@ -404,6 +470,91 @@ impl Config {
         }
         config.validate()?;
         Ok(config)
+    }
+
+    /// This configuration with the keys of `table` laid over it (unknown keys and wrong types
+    /// rejected, naming `source`), validated. The preset stays this one's: a `preset` key in
+    /// `table` must name it.
+    pub fn with_table(&self, source: &str, table: toml::Table) -> Result<Config, ConfigError> {
+        if let Some(v) = table.get("preset")
+            && v.as_str() != Some(self.preset.name())
+        {
+            return Err(ConfigError::Invalid {
+                param: "preset".into(),
+                value: v.to_string(),
+                allowed: format!(
+                    "\"{}\" (the preset of the settings laid over)",
+                    self.preset.name()
+                ),
+            });
+        }
+        let mut merged = match toml::Value::try_from(self) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => unreachable!("a Config serialises to a TOML table"),
+        };
+        check_keys(source, "", &merged, &table)?;
+        merge(&mut merged, table);
+        let mut config: Config =
+            toml::Value::Table(merged)
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    file: source.to_string(),
+                    message: one_line(e.message()),
+                })?;
+        config.preset = self.preset;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// This configuration (e.g. a run's own `config.toml`) with a TOML file's text and the
+    /// command line's seed and threads laid over it, validated.
+    pub fn overlay(
+        &self,
+        file: Option<(&str, &str)>,
+        cli: &Overrides,
+    ) -> Result<Config, ConfigError> {
+        let mut config = match file {
+            Some((source, text)) => {
+                let table: toml::Table =
+                    text.parse()
+                        .map_err(|e: toml::de::Error| ConfigError::Parse {
+                            file: source.to_string(),
+                            message: one_line(e.message()),
+                        })?;
+                self.with_table(source, table)?
+            }
+            None => self.clone(),
+        };
+        if let Some(seed) = cli.seed {
+            config.seed = seed;
+        }
+        if let Some(threads) = cli.threads {
+            config.threads = threads;
+        }
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// This configuration with one parameter, named by its dotted key (`bonds.breaking`), set
+    /// to `value`: TOML text (`0.5`, `true`, `"elongated"`), or a bare word taken as a string
+    /// (`elongated`).
+    pub fn with_value(&self, key: &str, value: &str) -> Result<Config, ConfigError> {
+        let parsed: toml::Value = match format!("v = {value}").parse::<toml::Table>() {
+            Ok(mut t) => t.remove("v").expect("the key just written"),
+            Err(_) => toml::Value::String(value.to_string()),
+        };
+        let mut table = toml::Table::new();
+        let parts: Vec<&str> = key.split('.').collect();
+        let mut slot = &mut table;
+        for part in &parts[..parts.len() - 1] {
+            slot = slot
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+                .as_table_mut()
+                .expect("a table just inserted");
+        }
+        slot.insert(parts[parts.len() - 1].to_string(), parsed);
+        self.with_table(&format!("--set {key}={value}"), table)
     }
 
     /// Checks every value against its allowed range; the error names the parameter.
@@ -574,6 +725,47 @@ impl Config {
             true,
             "[0, 100]",
         )?;
+        let bo = &self.bonds;
+        if bo.max_length_ratio != 0.0 {
+            range(
+                "bonds.max_length_ratio",
+                bo.max_length_ratio,
+                1.0,
+                true,
+                100.0,
+                true,
+                "0 (every Delaunay edge) or [1, 100]",
+            )?;
+        }
+        range(
+            "bonds.strain_threshold",
+            bo.strain_threshold,
+            0.0,
+            false,
+            1.0,
+            true,
+            "(0, 1]",
+        )?;
+        range(
+            "bonds.bending_threshold_deg",
+            bo.bending_threshold_deg,
+            0.0,
+            false,
+            90.0,
+            true,
+            "(0, 90]",
+        )?;
+        if bo.weibull_shape != 0.0 {
+            range(
+                "bonds.weibull_shape",
+                bo.weibull_shape,
+                0.5,
+                true,
+                100.0,
+                true,
+                "0 (no threshold disorder) or [0.5, 100]",
+            )?;
+        }
         let c = &self.compression;
         range(
             "compression.strain_per_step",
@@ -619,6 +811,33 @@ impl Config {
             2.0,
             true,
             "[0, 2]",
+        )?;
+        range(
+            "compression.beam_viscosity_dt",
+            c.beam_viscosity_dt,
+            0.0,
+            true,
+            100.0,
+            true,
+            "[0, 100]",
+        )?;
+        range(
+            "compression.local_damping",
+            c.local_damping,
+            0.0,
+            true,
+            1.0,
+            false,
+            "[0, 1)",
+        )?;
+        range(
+            "compression.tangential_viscosity",
+            c.tangential_viscosity,
+            0.0,
+            false,
+            1.0,
+            true,
+            "(0, 1]",
         )?;
         range(
             "compression.contact_damping_dt",

@@ -89,6 +89,55 @@ pub struct SampleData {
     pub xi_all: f64,
     /// Its damage band's angle, degrees (NaN without a band).
     pub band_angle_deg: f64,
+    /// The rest of its summary that the reproduction table needs.
+    pub scalars: SampleScalars,
+}
+
+/// Scalars of a sample's `summary.json` for the reproduction table (NaN where a summary of
+/// an older crackle lacks them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampleScalars {
+    /// Grains.
+    pub particles: usize,
+    /// Stress at the end, Pa.
+    pub final_stress_pa: f64,
+    /// Mass fraction of the largest fragment.
+    pub largest_fragment_mass_fraction: f64,
+    /// Mass fraction of the second fragment.
+    pub second_fragment_mass_fraction: f64,
+    /// Band width, mean diameters.
+    pub band_width_diameters: f64,
+    /// Fraction of the broken beams inside the band's slab.
+    pub band_localization: f64,
+    /// Fraction of the mass inside the band's slab.
+    pub band_slab_mass_fraction: f64,
+    /// Fraction of the beams broken at the end.
+    pub final_damage: f64,
+    /// Size of the largest burst.
+    pub largest_burst: usize,
+    /// Its strain.
+    pub largest_burst_strain: f64,
+    /// `ν_E`.
+    pub nu_energy: f64,
+}
+
+impl Default for SampleScalars {
+    fn default() -> Self {
+        let nan = f64::NAN;
+        SampleScalars {
+            particles: 0,
+            final_stress_pa: nan,
+            largest_fragment_mass_fraction: nan,
+            second_fragment_mass_fraction: nan,
+            band_width_diameters: nan,
+            band_localization: nan,
+            band_slab_mass_fraction: nan,
+            final_damage: nan,
+            largest_burst: 0,
+            largest_burst_strain: nan,
+            nu_energy: nan,
+        }
+    }
 }
 
 /// Mean, standard deviation and standard error of a quantity over samples.
@@ -449,6 +498,7 @@ mod tests {
                 youngs_modulus_pa: 4e9,
                 xi_all: f64::NAN,
                 band_angle_deg: f64::NAN,
+                scalars: SampleScalars::default(),
             })
             .collect();
         let a = aggregate(&samples, 200, 0.1).unwrap();

@@ -107,6 +107,22 @@ pub struct Summary {
     pub band_angle_deg: f64,
     /// Width of the damage band in mean grain diameters (NaN if no band).
     pub band_width_diameters: f64,
+    /// Unit normal of the band's plane (`n_z ≥ 0`; NaN if no band).
+    pub band_normal: [f64; 3],
+    /// A point of the band's mid-plane at the grains' initial positions, m (NaN if no band).
+    pub band_centre: [f64; 3],
+    /// Gap between the two residues across the band's plane, in mean grain diameters
+    /// (negative where they interlock; NaN if no band).
+    pub band_gap_diameters: f64,
+    /// Mass fraction of the two residues on the wrong side of the band's mid-plane (0: a
+    /// plane separates them cleanly; NaN if no band).
+    pub band_misplaced_fraction: f64,
+    /// Fraction of the broken beams whose midpoints (at the grains' initial positions) lie
+    /// inside the band's slab (NaN if no band).
+    pub band_localization: f64,
+    /// Fraction of the sample's mass inside the band's slab: what `band_localization` would
+    /// be for damage spread uniformly (NaN if no band).
+    pub band_slab_mass_fraction: f64,
     /// Fragments (single grains included).
     pub fragments: usize,
     /// Single grains with no intact beam.
@@ -212,6 +228,38 @@ pub fn analyze(
         &e.bodies.mass,
         &e.bodies.radius,
     );
+    let frac = |n: usize, of: usize| {
+        if of == 0 {
+            f64::NAN
+        } else {
+            n as f64 / of as f64
+        }
+    };
+    let (band_localization, band_slab_mass_fraction) = match &band {
+        Some(b) if b.width_m > 0.0 => {
+            let p0 = &c.initial_positions;
+            let inside = record
+                .breaks
+                .iter()
+                .filter(|x| {
+                    let k = x.beam as usize;
+                    let (i, j) = (e.net.a[k] as usize, e.net.b[k] as usize);
+                    b.contains(&((p0[i] + p0[j]) * 0.5))
+                })
+                .count();
+            let mass = &e.bodies.mass;
+            let slab: f64 = (0..p0.len())
+                .filter(|&i| b.contains(&p0[i]))
+                .map(|i| mass[i])
+                .sum();
+            (
+                frac(inside, record.breaks.len()),
+                slab / mass.iter().sum::<f64>(),
+            )
+        }
+        Some(_) => (0.0, 0.0),
+        None => (f64::NAN, f64::NAN),
+    };
     let largest = bursts.iter().max_by_key(|b| (b.size, usize::MAX - b.id));
     // The first step at which σ reached 2/3 σ_c.
     let two_thirds_step = record
@@ -226,13 +274,6 @@ pub fn analyze(
         &masses,
         &stats_params(config, e.net.len(), c.diameter_m),
     );
-    let frac = |n: usize, of: usize| {
-        if of == 0 {
-            f64::NAN
-        } else {
-            n as f64 / of as f64
-        }
-    };
     let last = record.curve.last().copied();
     let summary = Summary {
         crackle_version: env!("CARGO_PKG_VERSION"),
@@ -290,6 +331,12 @@ pub fn analyze(
         ),
         band_angle_deg: band.map_or(f64::NAN, |b| b.angle_deg),
         band_width_diameters: band.map_or(f64::NAN, |b| b.width_diameters),
+        band_normal: band.map_or([f64::NAN; 3], |b| b.normal),
+        band_centre: band.map_or([f64::NAN; 3], |b| b.centre),
+        band_gap_diameters: band.map_or(f64::NAN, |b| b.gap_diameters),
+        band_misplaced_fraction: band.map_or(f64::NAN, |b| b.misplaced_fraction),
+        band_localization,
+        band_slab_mass_fraction,
         fragments: frags.list.len(),
         single_grain_fragments: frags.list.iter().filter(|f| f.particles == 1).count(),
         largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),

@@ -28,7 +28,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::analysis::lsq::fit_line;
-use crate::bonds::beam::{BreakThresholds, stiffness_matrix};
+use crate::bonds::beam::{BreakThresholds, BreakingScope, stiffness_matrix};
 use crate::bonds::network::BeamNetwork;
 use crate::compression::{Compression, Observer, Role, StressPoint};
 use crate::engine::BeamBreak;
@@ -316,7 +316,9 @@ impl ImplicitCheck {
         let thresholds = &c.engine.params.thresholds;
         let unit = solve_compression(c, thresholds.strain)?;
         let predicted =
-            predicted_first_break(&c.engine.net, &c.initial_positions, &unit, thresholds);
+            predicted_first_break_with(&c.engine.net, &c.initial_positions, &unit, |b| {
+                c.engine.beam_thresholds(b)
+            });
         let check_strain = fraction * predicted.map_or(thresholds.strain, |p| p.0);
         Ok(ImplicitCheck {
             solution: unit.scaled(check_strain),
@@ -381,23 +383,41 @@ pub fn beam_deformation(
 }
 
 /// The strain (compression positive) at which the first intact beam's criterion reaches 1
-/// in the linear solution, and that beam; `None` if no beam is elongated or bent.
+/// in the linear solution, and that beam; `None` if no beam can break (none is elongated or
+/// bent, as the thresholds' scope requires).
 pub fn predicted_first_break(
     net: &BeamNetwork,
     positions: &[Vector3<f64>],
     sol: &ElasticSolution,
     thresholds: &BreakThresholds,
 ) -> Option<(f64, usize)> {
+    predicted_first_break_with(net, positions, sol, |_| *thresholds)
+}
+
+/// [`predicted_first_break`] with each beam's own thresholds, `thresholds(beam)`.
+pub fn predicted_first_break_with(
+    net: &BeamNetwork,
+    positions: &[Vector3<f64>],
+    sol: &ElasticSolution,
+    thresholds: impl Fn(usize) -> BreakThresholds,
+) -> Option<(f64, usize)> {
     let mut best: Option<(f64, usize)> = None;
     for b in (0..net.len()).filter(|&b| net.intact[b]) {
         let (axial, bend) = beam_deformation(net, positions, sol, b);
-        // Per unit strain: only beams that lengthen as the sample is compressed can break.
+        let th = thresholds(b);
+        // Per unit strain; the deformation grows in proportion to the strain, so the beam's
+        // criterion is `qa s² + qc s` at strain `s`.
         let a = axial / sol.strain;
-        if a <= 0.0 {
+        let stretch = match th.scope {
+            BreakingScope::Elongated if a <= 0.0 => continue,
+            BreakingScope::BendingAlways => a.max(0.0),
+            _ => a,
+        };
+        let qa = (stretch / th.strain).powi(2);
+        let qc = bend / sol.strain / th.angle;
+        if qa <= 0.0 && qc <= 0.0 {
             continue;
         }
-        let qa = (a / thresholds.strain).powi(2);
-        let qc = bend / sol.strain / thresholds.angle;
         // Smallest positive root of qa s² + qc s − 1 = 0 (stable form).
         let s = 2.0 / (qc + (qc * qc + 4.0 * qa).sqrt());
         if best.is_none_or(|(bs, _)| s < bs) {

@@ -388,6 +388,40 @@ pub fn bursts_csv(bursts: &[crate::analysis::bursts::Burst]) -> String {
     s
 }
 
+/// Header of `grains.csv`: one grain a row, at its position at the start of the loading.
+pub const GRAINS_HEADER: &str = "id,x,y,z,radius,role,fragment";
+
+/// `grains.csv`: each grain's initial position and radius (m), its role in the loading
+/// (`free`, `bottom`, `top`) and the fragment it belongs to at the end (the id of
+/// `fragments.csv`): the reassembled sample of the paper's Fig. 4.
+pub fn grains_csv(
+    compression: &crate::compression::Compression,
+    fragments: &crate::analysis::fragments::Fragments,
+) -> String {
+    use crate::compression::Role;
+    let p = &compression.initial_positions;
+    let r = &compression.engine.bodies.radius;
+    let mut s = String::with_capacity(p.len() * 90);
+    s.push_str(GRAINS_HEADER);
+    s.push('\n');
+    for i in 0..p.len() {
+        let role = match compression.roles[i] {
+            Role::Free => "free",
+            Role::Bottom => "bottom",
+            Role::Top => "top",
+        };
+        s.push_str(&format!(
+            "{i},{},{},{},{},{role},{}\n",
+            num(p[i].x),
+            num(p[i].y),
+            num(p[i].z),
+            num(r[i]),
+            fragments.of_grain[i]
+        ));
+    }
+    s
+}
+
 /// `fragments.csv`, by decreasing mass.
 pub fn fragments_csv(fragments: &crate::analysis::fragments::Fragments) -> String {
     let mut s = String::with_capacity(fragments.list.len() * 100);
@@ -406,6 +440,24 @@ pub fn fragments_csv(fragments: &crate::analysis::fragments::Fragments) -> Strin
         ));
     }
     s
+}
+
+/// The run's resolved settings in its directory: every parameter, as `crackle config`
+/// prints them (what `crackle analyze` and `crackle versus-paper` read back).
+pub const CONFIG_FILE: &str = "config.toml";
+
+/// Writes `config` as `dir/config.toml`.
+pub fn write_config(dir: &Path, config: &crate::Config) -> Result<()> {
+    write_atomic(&dir.join(CONFIG_FILE), config.to_toml().as_bytes())
+}
+
+/// Reads a configuration written by [`write_config`] (laid over its preset, validated).
+pub fn read_config(path: &Path) -> Result<crate::Config> {
+    let text = fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
+    Ok(crate::Config::resolve(
+        Some((&path.display().to_string(), &text)),
+        &crate::Overrides::default(),
+    )?)
 }
 
 /// Writes the run's tables and `summary.json` into `dir`.
@@ -427,6 +479,10 @@ pub fn write_run(
     write_atomic(
         &dir.join("fragments.csv"),
         fragments_csv(&run.fragments).as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("grains.csv"),
+        grains_csv(compression, &run.fragments).as_bytes(),
     )?;
     let records: Vec<crate::analysis::crackling::BurstRecord> =
         run.bursts.iter().map(Into::into).collect();
@@ -640,6 +696,23 @@ pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
         youngs_modulus_pa: number("youngs_modulus_pa")?,
         xi_all: number("xi_all")?,
         band_angle_deg: number("band_angle_deg")?,
+        scalars: {
+            let opt = |key: &str| v.get(key).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
+            let count = |key: &str| v.get(key).and_then(|x| x.as_u64()).unwrap_or(0) as usize;
+            crate::ensemble::SampleScalars {
+                particles: count("particles"),
+                final_stress_pa: opt("final_stress_pa"),
+                largest_fragment_mass_fraction: opt("largest_fragment_mass_fraction"),
+                second_fragment_mass_fraction: opt("second_fragment_mass_fraction"),
+                band_width_diameters: opt("band_width_diameters"),
+                band_localization: opt("band_localization"),
+                band_slab_mass_fraction: opt("band_slab_mass_fraction"),
+                final_damage: opt("final_damage"),
+                largest_burst: count("largest_burst"),
+                largest_burst_strain: opt("largest_burst_strain"),
+                nu_energy: opt("nu_energy"),
+            }
+        },
     })
 }
 

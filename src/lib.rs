@@ -24,6 +24,7 @@ pub mod implicit;
 pub mod integrate;
 pub mod io;
 pub mod progress;
+pub mod reproduction;
 pub mod sample;
 pub mod telemetry;
 

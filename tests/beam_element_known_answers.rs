@@ -14,8 +14,8 @@
 //!   `ε_th`, bending alone just past `Θ_th`.
 
 use crackle::bonds::beam::{
-    BeamFrames, BeamSection, BreakThresholds, Dominant, break_criterion, deformation, elastic_load,
-    stiffness_matrix, stored_energy,
+    BeamFrames, BeamSection, BreakThresholds, BreakingScope, Dominant, break_criterion,
+    deformation, elastic_load, stiffness_matrix, stored_energy, weibull_factors,
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3};
 
@@ -293,6 +293,74 @@ fn breaking_criterion_thresholds() {
     assert!(v > 1.0 && dom == Dominant::Bending, "{v}");
     let (v, _) = break_criterion(&s.section, &bend(2f64.to_radians() * 0.999), &t).unwrap();
     assert!(v < 1.0, "{v}");
+}
+
+/// The three scopes of the criterion on a beam compressed by `|ε| = ε_th/2` and bent at end
+/// a by `Θ`: `elongated` never breaks it; `bending_always` counts the bending term alone
+/// (breaks just above `Θ_th`); `any_strain` counts `(ε/ε_th)² = 1/4` too (breaks just above
+/// `3/4 Θ_th`). Stretched beams are judged alike by all three.
+#[test]
+fn breaking_scopes_for_compressed_and_stretched_beams() {
+    let s = setup();
+    let axis = (s.rb - s.ra).normalize();
+    let l0 = s.section.l0;
+    let (y, _) = transverse(&axis);
+    let state = |eps: f64, angle: f64| {
+        let qa = UnitQuaternion::from_scaled_axis(y * angle) * s.qa;
+        deformation(
+            &s.section,
+            &s.frames,
+            s.ra,
+            &qa,
+            s.rb + axis * (eps * l0),
+            &s.qb,
+        )
+    };
+    let th = |scope| BreakThresholds {
+        scope,
+        ..BreakThresholds::default()
+    };
+    let (eps_th, theta_th) = (0.003, 2f64.to_radians());
+    let crushed = |angle: f64| state(-0.5 * eps_th, angle);
+    let value = |scope, d| break_criterion(&s.section, &d, &th(scope)).map(|(v, _)| v);
+    assert!(value(BreakingScope::Elongated, crushed(3.0 * theta_th)).is_none());
+    let v = |scope, angle| value(scope, crushed(angle)).unwrap();
+    assert!(v(BreakingScope::BendingAlways, theta_th * 1.001) > 1.0);
+    assert!(v(BreakingScope::BendingAlways, theta_th * 0.999) < 1.0);
+    assert!(v(BreakingScope::AnyStrain, 0.75 * theta_th * 1.001) > 1.0);
+    assert!(v(BreakingScope::AnyStrain, 0.75 * theta_th * 0.999) < 1.0);
+    // A crushed, unbent beam: only `any_strain` sees its strain, and breaks it at ε_th.
+    let (vv, dom) = break_criterion(
+        &s.section,
+        &state(-eps_th * 1.001, 0.0),
+        &th(BreakingScope::AnyStrain),
+    )
+    .unwrap();
+    assert!(vv > 1.0 && dom == Dominant::Stretching, "{vv}");
+    let vb = value(BreakingScope::BendingAlways, state(-eps_th * 1.001, 0.0)).unwrap();
+    assert!(vb < 1e-6, "{vb}");
+    // Stretched: the same value for every scope.
+    let d = state(0.6 * eps_th, 0.4 * theta_th);
+    let e = value(BreakingScope::Elongated, d).unwrap();
+    assert!((e - (0.36 + 0.4)).abs() < 1e-3, "{e}");
+    assert_eq!(value(BreakingScope::BendingAlways, d).unwrap(), e);
+    assert_eq!(value(BreakingScope::AnyStrain, d).unwrap(), e);
+}
+
+/// Weibull threshold factors of unit scale: the same draws for the same seed, other draws
+/// for another, and the sample mean and variance of 40 000 draws of shape 3 within 1 % and 5 %
+/// of `Γ(1 + 1/k)` = 0.89298 and `Γ(1 + 2/k) − Γ(1 + 1/k)²` = 0.10533.
+#[test]
+fn weibull_threshold_factors_have_their_moments() {
+    let f = weibull_factors(20_000, 3.0, 7);
+    assert_eq!(f, weibull_factors(20_000, 3.0, 7));
+    assert_ne!(f[..10], weibull_factors(10, 3.0, 8)[..]);
+    let x: Vec<f64> = f.iter().flat_map(|p| [p[0], p[1]]).collect();
+    let n = x.len() as f64;
+    let mean = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    assert!((mean - 0.89298).abs() < 0.01 * 0.89298, "mean {mean}");
+    assert!((var - 0.10533).abs() < 0.05 * 0.10533, "variance {var}");
 }
 
 /// Cantilever: a straight chain of 10 equal beams along x, grain 0 clamped (translation and

@@ -367,3 +367,88 @@ fn cantilever(integrator: Integrator) {
         "f1 {measured:.1} Hz vs {continuum:.1} Hz (continuum {f1:.1} Hz)"
     );
 }
+
+/// Two grains of radius `r` bonded by one beam along x, grain 0 fixed; grain 1 displaced by
+/// `x0` along the beam and released. Returns the engine and the beam's axial stiffness.
+fn axial_oscillator(params: EngineParams, x0: f64) -> (Engine, f64) {
+    let r = 1e-4;
+    let pos = vec![Vector3::zeros(), Vector3::new(2.0 * r, 0.0, 0.0)];
+    let rad = vec![r, r];
+    let net = BeamNetwork::from_edges(&pos, &rad, &[(0, 1)], 6e9, 0.2);
+    let k = net.section[0].axial_stiffness();
+    let mut bodies = Bodies::at_rest(&pos, &rad, 3000.0);
+    bodies.fixed[0] = true;
+    bodies.pos[1].x += x0;
+    (Engine::new(bodies, net, params), k)
+}
+
+/// The grain's successive turning points (largest |x − x_eq| between zero crossings of the
+/// velocity) over `steps` steps.
+fn turning_points(e: &mut Engine, steps: usize) -> Vec<f64> {
+    let eq = 2e-4;
+    let mut peaks = Vec::new();
+    let mut last_v = e.velocity(1).x;
+    for _ in 0..steps {
+        e.step();
+        let v = e.velocity(1).x;
+        if v.signum() != last_v.signum() && v != 0.0 {
+            peaks.push((e.bodies.pos[1].x - eq).abs());
+        }
+        last_v = v;
+    }
+    peaks
+}
+
+/// Cundall's local damping on a linear oscillator: out from the equilibrium the restoring
+/// force is `(1 + α) k x`, back towards it `(1 − α) k x`, so each half cycle keeps
+/// `(1 − α)/(1 + α)` of the energy: the amplitude falls by `√((1 − α)/(1 + α))` per half
+/// cycle, whatever the frequency.
+#[test]
+fn local_damping_removes_its_fraction_per_half_cycle() {
+    for alpha in [0.1, 0.3] {
+        let params = EngineParams {
+            breaking: false,
+            local_damping: alpha,
+            ..EngineParams::default()
+        };
+        let (mut e, _) = axial_oscillator(params, 1e-7);
+        let peaks = turning_points(&mut e, 20_000);
+        assert!(peaks.len() >= 6, "{} turning points", peaks.len());
+        let expect = ((1.0 - alpha) / (1.0 + alpha)).sqrt();
+        for w in peaks.windows(2).take(5) {
+            let ratio = w[1] / w[0];
+            assert!(
+                (ratio - expect).abs() < 0.01 * expect,
+                "α = {alpha}: half-cycle amplitude ratio {ratio}, expected {expect}"
+            );
+        }
+    }
+}
+
+/// The beams' Kelvin–Voigt viscosity `k (Δl + A Δl̇)` on a linear oscillator of mass `m`:
+/// `m ẍ + k A ẋ + k x = 0`, damping ratio `ζ = ω A / 2` with `ω = √(k/m)`, so successive
+/// turning points (half a period apart) keep `exp(−π ζ/√(1 − ζ²))` of the amplitude.
+#[test]
+fn beam_viscosity_damps_as_kelvin_voigt() {
+    let a_dt = 2.0;
+    let params = EngineParams {
+        breaking: false,
+        beam_viscosity_dt: a_dt,
+        beam_damping_rotation: false,
+        ..EngineParams::default()
+    };
+    let (mut e, k) = axial_oscillator(params, 1e-7);
+    let omega = (k / e.bodies.mass[1]).sqrt();
+    let zeta = 0.5 * omega * a_dt * e.dt;
+    assert!(zeta > 0.01 && zeta < 0.2, "ζ = {zeta}");
+    let peaks = turning_points(&mut e, 20_000);
+    assert!(peaks.len() >= 6, "{} turning points", peaks.len());
+    let expect = (-std::f64::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+    for w in peaks.windows(2).take(5) {
+        let ratio = w[1] / w[0];
+        assert!(
+            (ratio - expect).abs() < 0.01 * expect,
+            "half-period amplitude ratio {ratio}, expected {expect} (ζ = {zeta})"
+        );
+    }
+}

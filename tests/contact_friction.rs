@@ -27,6 +27,8 @@ fn dragged(friction: f64) -> Vec<Sample> {
             skin: 0.5 * R,
             friction,
             tangential_ratio: 2.0 / 7.0,
+            tangential_law: crackle::contacts::TangentialLaw::Spring,
+            tangential_viscosity: 0.1,
         }),
         ..EngineParams::default()
     };
@@ -95,4 +97,21 @@ fn no_friction_no_tangential_force() {
     for (_, _, _, f_t, _, moment) in dragged(0.0) {
         assert!(f_t.norm() < 1e-12 && moment.norm() == 0.0);
     }
+}
+
+/// The viscous Coulomb law `−γ v_t`, capped at `μ F_n`: below the cap the force is the
+/// viscous one, opposed to the sliding velocity; above it the Coulomb force, along the same
+/// line.
+#[test]
+fn viscous_friction_is_capped_viscosity() {
+    use crackle::contacts::viscous_friction;
+    let v = Vector3::new(0.0, 2.0, 0.0);
+    let f = viscous_friction(&v, 3.0, 0.5, 100.0);
+    assert_eq!(f, Vector3::new(0.0, -6.0, 0.0));
+    let f = viscous_friction(&v, 3.0, 0.5, 4.0);
+    assert!((f - Vector3::new(0.0, -2.0, 0.0)).norm() < 1e-15, "{f:?}");
+    assert_eq!(
+        viscous_friction(&Vector3::zeros(), 3.0, 0.5, 4.0),
+        Vector3::zeros()
+    );
 }

@@ -88,3 +88,22 @@ fn a_packing_gets_six_to_seven_and_a_half_beams_per_grain() {
         "{per_grain} edges per grain"
     );
 }
+
+/// `bonds.max_length_ratio`: an edge stays a beam exactly when `l ≤ α (R_i + R_j)`.
+#[test]
+fn near_edges_keep_only_short_edges() {
+    use crackle::bonds::network::near_edges;
+    use nalgebra::Vector3;
+    let pos = vec![
+        Vector3::new(0.0, 0.0, 0.0),
+        Vector3::new(3.0, 0.0, 0.0),
+        Vector3::new(0.0, 3.1, 0.0),
+        Vector3::new(0.0, 0.0, 10.0),
+    ];
+    let radii = vec![1.0, 1.0, 1.0, 2.0];
+    let edges = vec![(0, 1), (0, 2), (0, 3), (1, 2)];
+    // 3 = 1.5·2 stays; 3.1 > 3 goes; 10 > 1.5·3 goes; √18.61 ≈ 4.31 > 3 goes.
+    assert_eq!(near_edges(&pos, &radii, &edges, 1.5), vec![(0, 1)]);
+    // α = 2: 3.1 ≤ 4 stays, 10 > 6 and 4.31 > 4 go.
+    assert_eq!(near_edges(&pos, &radii, &edges, 2.0), vec![(0, 1), (0, 2)]);
+}

@@ -93,6 +93,42 @@ fn inclined_beam_break_is_predicted_from_both_terms() {
     assert!((criterion - 1.0).abs() < 1e-9, "criterion {criterion}");
 }
 
+/// A beam that the loading shortens and turns: pushing the top grain (above and beside the
+/// bottom one) down by δ shortens the beam by δ sin α and turns its chord by δ cos α / l.
+/// Only elongated beams breaking, it never breaks; with the bending term for every beam it
+/// breaks when `δ cos α / (l Θ_th) = 1`; with both terms for every beam when
+/// `(δ sin α / (l ε_th))² + δ cos α / (l Θ_th) = 1`.
+#[test]
+fn compressed_inclined_beam_break_by_scope() {
+    use crackle::bonds::beam::BreakingScope;
+    let (l, alpha) = (2.0 * R, 30f64.to_radians());
+    let (net, pos, roles) = chain(1, l, Vector3::new(alpha.cos(), 0.0, alpha.sin()));
+    let (h, strain) = (1.0e-3, 1.0e-6);
+    let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    let th = |scope| BreakThresholds {
+        scope,
+        ..BreakThresholds::default()
+    };
+    assert!(predicted_first_break(&net, &pos, &sol, &th(BreakingScope::Elongated)).is_none());
+    let t = th(BreakingScope::BendingAlways);
+    let (s_break, beam) = predicted_first_break(&net, &pos, &sol, &t).unwrap();
+    assert_eq!(beam, 0);
+    let delta = s_break * h;
+    assert!(
+        (delta * alpha.cos() / (l * t.angle) - 1.0).abs() < 1e-9,
+        "bending_always at {s_break}"
+    );
+    let t = th(BreakingScope::AnyStrain);
+    let (s_break, _) = predicted_first_break(&net, &pos, &sol, &t).unwrap();
+    let delta = s_break * h;
+    let criterion =
+        (delta * alpha.sin() / (l * t.strain)).powi(2) + delta * alpha.cos() / (l * t.angle);
+    assert!(
+        (criterion - 1.0).abs() < 1e-9,
+        "any_strain criterion {criterion}"
+    );
+}
+
 #[test]
 fn axial_chain_is_springs_in_series() {
     let (n, l) = (5, 2.0 * R);

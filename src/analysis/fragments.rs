@@ -11,7 +11,7 @@
 //! `asin |n_z|` (0° for a vertical band, 90° for a horizontal one) and its width is that of a
 //! uniform slab with the same spread, `w = √(12 λ_min)`, reported in mean grain diameters.
 
-use nalgebra::{Matrix3, SymmetricEigen, Vector3};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::bonds::network::BeamNetwork;
@@ -106,68 +106,239 @@ pub fn fragments(net: &BeamNetwork, mass: &[f64], pos: &[Vector3<f64>]) -> Fragm
     Fragments { list, of_grain }
 }
 
-/// Orientation and width of the damage band.
+/// Orientation, width and contents of the damage band: the slab between the two residues.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Band {
-    /// Angle between the band's plane and the load axis, degrees (0 = vertical).
+    /// Angle between the band's plane and the load axis, degrees (0 = vertical, 90 =
+    /// horizontal).
     pub angle_deg: f64,
-    /// Width `√(12 λ_min)`, m.
+    /// Width of the slab, m: the distance across the plane over which the grains outside the
+    /// two residues hold at least half the mass.
     pub width_m: f64,
     /// Width in mean grain diameters.
     pub width_diameters: f64,
-    /// Unit normal of the band's plane (sign chosen with `n_z ≥ 0`).
+    /// Unit normal of the plane (sign chosen with `n_z ≥ 0`).
     pub normal: [f64; 3],
-    /// Mass-weighted centre of the band material, m.
+    /// A point of the mid-plane of the slab, m.
     pub centre: [f64; 3],
-    /// Grains in the band (outside the two residues).
+    /// The gap between the residues across the plane, m: the distance between their faces,
+    /// each the mean position across the plane of the 5 % of the residue's grains nearest
+    /// the other (negative where they interlock).
+    pub gap_m: f64,
+    /// The gap in mean grain diameters.
+    pub gap_diameters: f64,
+    /// Mass fraction of the two residues' grains on the wrong side of the mid-plane: 0 for
+    /// residues that a plane separates cleanly.
+    pub misplaced_fraction: f64,
+    /// Grains outside the two residues.
     pub particles: usize,
 }
 
-/// The damage band: the grains outside the two largest fragments, at positions `pos`, with
-/// masses `mass` and radii `radius`. `None` with fewer than four such grains or only one
-/// fragment.
+/// The mean of the smallest fraction `q` of `x` (reordered in place; at least one value).
+fn low_mean(x: &mut [f64], q: f64) -> f64 {
+    let k = ((x.len() as f64 * q).ceil() as usize).clamp(1, x.len());
+    if k < x.len() {
+        x.select_nth_unstable_by(k, |a, b| a.total_cmp(b));
+    }
+    x[..k].iter().sum::<f64>() / k as f64
+}
+
+/// The fraction of each residue, on the side facing the other, whose mean position sets the
+/// residue's face: enough grains that the face of a rough residue is not one grain's.
+const FACE_FRACTION: f64 = 0.05;
+
+/// The faces of the point sets `a` and `b` across direction `n` (the mean projection of the
+/// `FACE_FRACTION` of each nearest the other), and the gap between them: `(gap, a above b,
+/// lower face, upper face)`.
+fn gap_along(
+    n: &Vector3<f64>,
+    a: &[Vector3<f64>],
+    b: &[Vector3<f64>],
+    buf: &mut Vec<f64>,
+) -> (f64, bool, f64, f64) {
+    let mut face = |set: &[Vector3<f64>], sign: f64| {
+        buf.clear();
+        buf.extend(set.iter().map(|p| sign * n.dot(p)));
+        sign * low_mean(buf, FACE_FRACTION)
+    };
+    // a above b: a's lowest against b's highest; and the other way round.
+    let (a_lo, b_hi) = (face(a, 1.0), face(b, -1.0));
+    let (b_lo, a_hi) = (face(b, 1.0), face(a, -1.0));
+    let (up, down) = (a_lo - b_hi, b_lo - a_hi);
+    if up >= down {
+        (up, true, b_hi, a_lo)
+    } else {
+        (down, false, a_hi, b_lo)
+    }
+}
+
+/// The unit vector at polar angle `theta` from `z` and azimuth `phi`.
+fn direction(theta: f64, phi: f64) -> Vector3<f64> {
+    Vector3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
+}
+
+/// The damage band as the slab between the two residues (the two largest fragments), at the
+/// grains' initial positions `pos` (the reassembled sample of the paper's Fig. 4), with masses
+/// `mass` and radii `radius`.
+///
+/// The plane is the one across which the residues lie farthest apart: the normal `n`
+/// maximises the gap between the residues' faces, each face the mean projection on `n` of
+/// the 5 % of the residue's grains nearest the other (a maximum-margin plane that a few
+/// stray grains cannot tip, and that a rough face does not make jitter), found on a grid of
+/// directions over the hemisphere and refined by pattern search. The
+/// band's angle to the load axis is `asin |n_z|`. Across the plane, in bins of half a mean
+/// diameter, the band is where the grains outside the two residues hold at least half the
+/// mass, walking out from the middle of the gap; its width is the distance between the two
+/// crossings of one half (interpolated). `None` with fewer than two fragments, or a residue
+/// of fewer than ten grains.
 pub fn damage_band(
     frags: &Fragments,
     pos: &[Vector3<f64>],
     mass: &[f64],
     radius: &[f64],
 ) -> Option<Band> {
-    let members: Vec<usize> = (0..pos.len()).filter(|&i| frags.of_grain[i] >= 2).collect();
-    if members.len() < 4 || frags.list.len() < 2 {
+    let (a, b): (Vec<Vector3<f64>>, Vec<Vector3<f64>>) = {
+        let pick = |id: usize| -> Vec<Vector3<f64>> {
+            (0..pos.len())
+                .filter(|&i| frags.of_grain[i] == id)
+                .map(|i| pos[i])
+                .collect()
+        };
+        (pick(0), pick(1))
+    };
+    if frags.list.len() < 2 || a.len() < 10 || b.len() < 10 {
         return None;
     }
-    let m_total: f64 = members.iter().map(|&i| mass[i]).sum();
-    let centre = members
+    let mut buf = Vec::with_capacity(a.len().max(b.len()));
+    // A grid of directions over the hemisphere, about 3° apart, then a pattern search.
+    let mut best = (f64::NEG_INFINITY, 0.0, 0.0);
+    let step = 3f64.to_radians();
+    let rings = (std::f64::consts::FRAC_PI_2 / step).ceil() as usize;
+    for r in 0..=rings {
+        let theta = r as f64 * step;
+        let around = ((2.0 * std::f64::consts::PI * theta.sin() / step).ceil() as usize).max(1);
+        for k in 0..around {
+            let phi = 2.0 * std::f64::consts::PI * k as f64 / around as f64;
+            let (g, ..) = gap_along(&direction(theta, phi), &a, &b, &mut buf);
+            if g > best.0 {
+                best = (g, theta, phi);
+            }
+        }
+    }
+    let mut h = step;
+    while h > 0.01f64.to_radians() {
+        let mut moved = false;
+        for (dt, dp) in [(h, 0.0), (-h, 0.0), (0.0, h), (0.0, -h)] {
+            let (theta, phi) = (best.1 + dt, best.2 + dp / best.1.sin().max(h));
+            let (g, ..) = gap_along(&direction(theta, phi), &a, &b, &mut buf);
+            if g > best.0 {
+                best = (g, theta, phi);
+                moved = true;
+            }
+        }
+        if !moved {
+            h *= 0.5;
+        }
+    }
+    let mut n = direction(best.1, best.2);
+    let (gap, a_up, lower, upper) = gap_along(&n, &a, &b, &mut buf);
+    let mut mid = 0.5 * (lower + upper);
+    if !a_up {
+        // Residue 0 on the + side from here on.
+        n = -n;
+        mid = -mid;
+    }
+    let mean_d = 2.0 * radius.iter().sum::<f64>() / radius.len() as f64;
+    // The profile across the plane: mass of the residues and of the rest per bin.
+    let bin = 0.5 * mean_d;
+    let s: Vec<f64> = pos.iter().map(|p| n.dot(p) - mid).collect();
+    let (lo, hi) = s
         .iter()
-        .map(|&i| pos[i] * mass[i])
-        .sum::<Vector3<f64>>()
-        / m_total;
-    let cov = members
-        .iter()
-        .map(|&i| {
-            let d = pos[i] - centre;
-            d * d.transpose() * mass[i]
-        })
-        .sum::<Matrix3<f64>>()
-        / m_total;
-    let eig = SymmetricEigen::new(cov);
-    let k = (0..3)
-        .min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))
-        .unwrap_or(0);
-    let mut normal: Vector3<f64> = eig.eigenvectors.column(k).into_owned();
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &x| {
+            (l.min(x), h.max(x))
+        });
+    let first = (lo / bin).floor() as i64;
+    let bins = ((hi / bin).floor() as i64 - first + 1) as usize;
+    let mut rest = vec![0.0; bins];
+    let mut all = vec![0.0; bins];
+    let mut misplaced = 0.0;
+    let mut residues = 0.0;
+    for i in 0..pos.len() {
+        let k = ((s[i] / bin).floor() as i64 - first) as usize;
+        all[k] += mass[i];
+        match frags.of_grain[i] {
+            0 | 1 => {
+                residues += mass[i];
+                if (frags.of_grain[i] == 0) != (s[i] >= 0.0) {
+                    misplaced += mass[i];
+                }
+            }
+            _ => rest[k] += mass[i],
+        }
+    }
+    let fraction = |k: usize| {
+        if all[k] > 0.0 { rest[k] / all[k] } else { 0.0 }
+    };
+    let centre_of = |k: usize| (first + k as i64) as f64 * bin + 0.5 * bin;
+    let k0 = ((0.0 / bin).floor() as i64 - first) as usize;
+    // Walk out from the middle while the rest holds half the mass or more; the edge is where
+    // the fraction crosses one half, interpolated between bin centres.
+    let edge = |dir: i64| -> f64 {
+        let mut k = k0 as i64;
+        if fraction(k0) < 0.5 {
+            return 0.0;
+        }
+        loop {
+            let next = k + dir;
+            if next < 0 || next >= bins as i64 {
+                return centre_of(k as usize) + dir as f64 * 0.5 * bin;
+            }
+            let (fk, fnext) = (fraction(k as usize), fraction(next as usize));
+            if fnext < 0.5 {
+                let t = (fk - 0.5) / (fk - fnext);
+                return centre_of(k as usize) + dir as f64 * t * bin;
+            }
+            k = next;
+        }
+    };
+    let (up, down) = (edge(1), edge(-1));
+    let width = (up - down).max(0.0);
+    let centre_s = if width > 0.0 { 0.5 * (up + down) } else { 0.0 };
+    // A point on the mid-plane: the centroid of all grains moved onto it.
+    let centroid = pos.iter().sum::<Vector3<f64>>() / pos.len() as f64;
+    let centre = centroid + n * (mid + centre_s - n.dot(&centroid));
+    let mut normal = n;
     if normal.z < 0.0 {
         normal = -normal;
     }
-    let width = (12.0 * eig.eigenvalues[k].max(0.0)).sqrt();
-    let mean_d = 2.0 * radius.iter().sum::<f64>() / radius.len() as f64;
     Some(Band {
         angle_deg: normal.z.abs().min(1.0).asin().to_degrees(),
         width_m: width,
         width_diameters: width / mean_d,
         normal: [normal.x, normal.y, normal.z],
         centre: [centre.x, centre.y, centre.z],
-        particles: members.len(),
+        gap_m: gap,
+        gap_diameters: gap / mean_d,
+        misplaced_fraction: if residues > 0.0 {
+            misplaced / residues
+        } else {
+            f64::NAN
+        },
+        particles: frags.of_grain.iter().filter(|&&f| f >= 2).count(),
     })
+}
+
+impl Band {
+    /// Whether a point lies inside the band's slab.
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        let n = Vector3::from(self.normal);
+        let c = Vector3::from(self.centre);
+        (n.dot(&(p - c))).abs() <= 0.5 * self.width_m
+    }
 }
 
 #[cfg(test)]
@@ -193,43 +364,115 @@ mod tests {
         assert!((total - 1.0).abs() < 1e-15);
     }
 
-    #[test]
-    fn a_tilted_slab_gives_its_angle_and_width() {
-        // Grains filling a slab of width 2 whose normal makes 60° with z: the band's plane is
-        // at 90° − 60° = 30° to the load axis.
-        let normal = Vector3::new(60f64.to_radians().sin(), 0.0, 60f64.to_radians().cos());
-        let u = Vector3::new(0.0, 1.0, 0.0);
-        let v = normal.cross(&u);
+    /// A cylinder of grains on a jittered lattice, cut by a plane through its middle at
+    /// `angle` to the axis, with the grains within `width/2` of the plane outside the two
+    /// residues; returns the positions, the fragments and the mean diameter.
+    fn cut_cylinder(angle_deg: f64, width: f64, jitter: f64) -> (Vec<Vector3<f64>>, Fragments) {
+        let (r, h, a) = (10.0, 46.0, 0.5);
         let mut pos = Vec::new();
-        for a in -20..=20 {
-            for b in -20..=20 {
-                for c in 0..=40 {
-                    let t = -1.0 + 2.0 * c as f64 / 40.0;
-                    pos.push(u * a as f64 + v * b as f64 + normal * t);
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let steps = (2.0 * r / a) as i64;
+        for i in -steps..=steps {
+            for j in -steps..=steps {
+                for k in 0..=(h / a) as i64 {
+                    let p = Vector3::new(
+                        i as f64 * a + jitter * a * rnd(),
+                        j as f64 * a + jitter * a * rnd(),
+                        k as f64 * a + jitter * a * rnd(),
+                    );
+                    if p.x * p.x + p.y * p.y <= r * r {
+                        pos.push(p);
+                    }
                 }
             }
         }
+        // The plane's normal makes 90° − angle with z.
+        let tilt = (90.0 - angle_deg).to_radians();
+        let n = Vector3::new(tilt.sin(), 0.0, tilt.cos());
+        let centre = Vector3::new(0.0, 0.0, 0.5 * h);
+        let side: Vec<f64> = pos.iter().map(|p| n.dot(&(p - centre))).collect();
+        let of_grain: Vec<usize> = (0..pos.len())
+            .map(|i| {
+                if side[i].abs() <= 0.5 * width {
+                    2 + i
+                } else if side[i] > 0.0 {
+                    0
+                } else {
+                    1
+                }
+            })
+            .collect();
+        let mut list: Vec<Fragment> = (0..2)
+            .map(|id| Fragment {
+                id,
+                particles: 0,
+                mass_kg: 0.0,
+                mass_fraction: 0.0,
+                centre: [0.0; 3],
+            })
+            .collect();
+        list.extend((0..pos.len()).map(|i| Fragment {
+            id: 2 + i,
+            particles: 1,
+            mass_kg: 1.0,
+            mass_fraction: 0.0,
+            centre: [0.0; 3],
+        }));
+        (pos, Fragments { list, of_grain })
+    }
+
+    #[test]
+    fn the_band_between_two_residues_cut_by_a_known_plane() {
+        // Mean diameter 0.5 (radii 0.25): widths in diameters are twice the lengths.
+        for (angle, width) in [(35.0, 3.0), (60.0, 2.0), (90.0, 4.0), (10.0, 2.5)] {
+            let (pos, frags) = cut_cylinder(angle, width, 0.3);
+            let n = pos.len();
+            let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+            assert!(
+                (band.angle_deg - angle).abs() < 1.5,
+                "angle {} for {angle}",
+                band.angle_deg
+            );
+            // Within one bin (half a diameter, 0.25 here) of the true width.
+            assert!(
+                (band.width_m - width).abs() < 0.25,
+                "width {} for {width} at {angle}°",
+                band.width_m
+            );
+            assert!((band.width_diameters - band.width_m / 0.5).abs() < 1e-12);
+            assert_eq!(band.misplaced_fraction, 0.0);
+            // The centre lies on the mid-plane through the cylinder's middle.
+            let c = Vector3::from(band.centre) - Vector3::new(0.0, 0.0, 23.0);
+            assert!(Vector3::from(band.normal).dot(&c).abs() < 0.2);
+            // Every grain of the cut slab is inside the band's slab, no residue grain far
+            // from it is.
+            let inside = (0..n)
+                .filter(|&i| frags.of_grain[i] >= 2)
+                .filter(|&i| band.contains(&pos[i]))
+                .count();
+            let cut = (0..n).filter(|&i| frags.of_grain[i] >= 2).count();
+            assert!(inside as f64 >= 0.9 * cut as f64, "{inside} of {cut}");
+        }
+    }
+
+    #[test]
+    fn residues_that_no_plane_separates_are_reported_as_such() {
+        // An inner core (residue 0) inside an outer shell (residue 1): no plane separates
+        // them, the gap is negative and many grains lie on the wrong side.
+        let (pos, mut frags) = cut_cylinder(90.0, 0.0, 0.3);
+        for (i, p) in pos.iter().enumerate() {
+            frags.of_grain[i] = if p.x * p.x + p.y * p.y < 40.0 { 0 } else { 1 };
+        }
         let n = pos.len();
-        let frags = Fragments {
-            list: (0..3)
-                .map(|id| Fragment {
-                    id,
-                    particles: 1,
-                    mass_kg: 1.0,
-                    mass_fraction: 0.0,
-                    centre: [0.0; 3],
-                })
-                .collect(),
-            of_grain: vec![2; n],
-        };
-        let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.1; n]).unwrap();
-        assert!((band.angle_deg - 30.0).abs() < 1e-6, "{}", band.angle_deg);
-        // Uniform on [-1, 1] sampled at 41 points: variance 0.35 → width √(12·0.35) ≈ 2.05.
-        let var: f64 = (0..=40)
-            .map(|c| (-1.0 + 2.0 * c as f64 / 40.0_f64).powi(2))
-            .sum::<f64>()
-            / 41.0;
-        assert!((band.width_m - (12.0 * var).sqrt()).abs() < 1e-9);
-        assert!((band.width_diameters - band.width_m / 0.2).abs() < 1e-9);
+        let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+        assert!(band.gap_m < 0.0, "gap {}", band.gap_m);
+        assert!(band.misplaced_fraction > 0.1, "{}", band.misplaced_fraction);
+        assert_eq!(band.width_m, 0.0);
     }
 }

@@ -23,11 +23,12 @@
 //! The stored energy `½ uᵀ K u` of the co-rotated deformation is
 //! `½ k Δl² + (EI/l0)(2|θ_a|² + 2 θ_a·θ_b + 2|θ_b|²) + ½ (GJ/l0) φ²`.
 //!
-//! Breaking (paper Eq. 8), for elongated beams only (`ε = Δl/l0 > 0`):
-//! `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th > 1`.
+//! Breaking (paper Eq. 8): `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th > 1`, `ε = Δl/l0`, applied by
+//! the [`BreakingScope`] of the run: to elongated beams only, with the stretch term in tension
+//! only and the bending term for every beam, or with both terms for every beam.
 
 use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Cross-section and stiffness of one beam (model.md §2).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -160,13 +161,45 @@ pub enum Dominant {
     Bending,
 }
 
-/// Thresholds of the breaking criterion (paper Eq. 8).
+/// Which terms of the breaking criterion (paper Eq. 8) apply to a beam, by the sign of its
+/// axial strain. The paper says the criterion "is evaluated in each iteration step for
+/// elongated beams", and also that its bending term "mainly captures the shearing of the
+/// particle contacts"; the readings differ for a compressed beam (docs/model-choices.md).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BreakingScope {
+    /// Only elongated beams (`ε > 0`) can break, by both terms: a compressed beam never
+    /// breaks, however much it is bent or sheared (the paper's sentence read literally).
+    Elongated,
+    /// The stretch term counts only in tension, `(max(ε, 0)/ε_th)²`, the bending term for
+    /// every beam: compressed contacts fail in shear (the group's earlier model, Carmona et
+    /// al. 2008, has no restriction on the bending term).
+    BendingAlways,
+    /// Both terms for every beam, `(ε/ε_th)²` in compression too: a beam crushed by `ε_th`
+    /// breaks (the criterion as written, with no sign restriction).
+    AnyStrain,
+}
+
+impl BreakingScope {
+    /// The name as written in a config file.
+    pub fn name(self) -> &'static str {
+        match self {
+            BreakingScope::Elongated => "elongated",
+            BreakingScope::BendingAlways => "bending_always",
+            BreakingScope::AnyStrain => "any_strain",
+        }
+    }
+}
+
+/// Thresholds of the breaking criterion (paper Eq. 8) and the beams it applies to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BreakThresholds {
     /// `ε_th`, dimensionless. Default 0.003.
     pub strain: f64,
     /// `Θ_th` in radians. Default 2°.
     pub angle: f64,
+    /// Which beams the terms apply to. Default [`BreakingScope::Elongated`].
+    pub scope: BreakingScope,
 }
 
 impl Default for BreakThresholds {
@@ -174,8 +207,55 @@ impl Default for BreakThresholds {
         BreakThresholds {
             strain: 0.003,
             angle: 2f64.to_radians(),
+            scope: BreakingScope::Elongated,
         }
     }
+}
+
+impl BreakThresholds {
+    /// The criterion's value `(ε/ε_th)² + Θ/Θ_th` for a beam at axial strain `strain` whose
+    /// larger end bending angle is `theta` (rad), with the term that dominates; `None` where
+    /// the scope says the beam cannot break.
+    #[inline(always)]
+    pub fn criterion(&self, strain: f64, theta: f64) -> Option<(f64, Dominant)> {
+        let stretch_strain = match self.scope {
+            BreakingScope::Elongated if strain <= 0.0 => return None,
+            BreakingScope::BendingAlways => strain.max(0.0),
+            _ => strain,
+        };
+        let stretch = (stretch_strain / self.strain).powi(2);
+        let bend = theta / self.angle;
+        let dominant = if stretch >= bend {
+            Dominant::Stretching
+        } else {
+            Dominant::Bending
+        };
+        Some((stretch + bend, dominant))
+    }
+
+    /// These thresholds with `ε_th` and `Θ_th` scaled by `strain` and `angle` (one beam's
+    /// draw of the threshold disorder).
+    pub fn scaled(&self, strain: f64, angle: f64) -> Self {
+        BreakThresholds {
+            strain: self.strain * strain,
+            angle: self.angle * angle,
+            scope: self.scope,
+        }
+    }
+}
+
+/// Per-beam factors `(ε_th, Θ_th)` of the threshold disorder: `n` independent pairs of
+/// Weibull variates of shape `shape` and unit scale, from a stream of `seed` (the same draws
+/// for any thread count; the beam order is the network's).
+pub fn weibull_factors(n: usize, shape: f64, seed: u64) -> Vec<[f64; 2]> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Weibull};
+    // A stream of its own, apart from the sedimentation's.
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(seed ^ 0x7468_7265_7368_6f6c);
+    let w = Weibull::new(1.0, shape).expect("a validated Weibull shape");
+    (0..n)
+        .map(|_| [w.sample(&mut rng), w.sample(&mut rng)])
+        .collect()
 }
 
 /// Reads the co-rotated deformation of a beam from the grains' positions and orientations.
@@ -256,24 +336,15 @@ pub fn stored_energy(section: &BeamSection, d: &Deformation) -> f64 {
 }
 
 /// The breaking criterion's value `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th` and which term is the
-/// larger, for an elongated beam; `None` for a beam that is not elongated (it cannot break).
+/// larger; `None` for a beam that cannot break in its state (a compressed beam, when only
+/// elongated beams break).
 pub fn break_criterion(
     section: &BeamSection,
     d: &Deformation,
     thresholds: &BreakThresholds,
 ) -> Option<(f64, Dominant)> {
     let strain = d.elongation / section.l0;
-    if strain <= 0.0 {
-        return None;
-    }
-    let stretch = (strain / thresholds.strain).powi(2);
-    let bend = d.theta_a.norm().max(d.theta_b.norm()) / thresholds.angle;
-    let dominant = if stretch >= bend {
-        Dominant::Stretching
-    } else {
-        Dominant::Bending
-    };
-    Some((stretch + bend, dominant))
+    thresholds.criterion(strain, d.theta_a.norm().max(d.theta_b.norm()))
 }
 
 /// The element's linear 12×12 stiffness matrix in the world frame, for a beam along `axis`
@@ -433,23 +504,16 @@ pub fn break_criterion_fast(
     d: &Deformation,
     thresholds: &BreakThresholds,
 ) -> Option<(f64, Dominant)> {
-    if d.elongation <= 0.0 {
+    if thresholds.scope == BreakingScope::Elongated && d.elongation <= 0.0 {
         return None;
     }
     let strain = d.elongation * kernel.inv_l0;
-    let stretch = (strain / thresholds.strain).powi(2);
-    let bend = d
+    let theta = d
         .theta_a
         .norm_squared()
         .max(d.theta_b.norm_squared())
-        .sqrt()
-        / thresholds.angle;
-    let dominant = if stretch >= bend {
-        Dominant::Stretching
-    } else {
-        Dominant::Bending
-    };
-    Some((stretch + bend, dominant))
+        .sqrt();
+    thresholds.criterion(strain, theta)
 }
 
 #[cfg(test)]

@@ -1,5 +1,6 @@
 //! The beam network (paper §II.B, model.md §2): one beam per edge of the Delaunay
-//! tetrahedralization of the grain centres, with `l0 = |r_i − r_j|`,
+//! tetrahedralization of the grain centres (optionally only the edges between near
+//! neighbours, `l0 ≤ α (R_i + R_j)`: `bonds.max_length_ratio`), with `l0 = |r_i − r_j|`,
 //! `1/S = 1/(πR_i²) + 1/(πR_j²)`, `k = E_b S/l0`, `I = S²/(4π)`, `J = 2I`.
 //!
 //! Struct of arrays; beam ids are stable for the life of the network: a broken beam is
@@ -26,6 +27,24 @@ pub struct BeamNetwork {
     pub intact: Vec<bool>,
 }
 
+/// The edges `(i, j)` of `edges` whose length is at most `ratio · (R_i + R_j)`, in their order:
+/// near neighbours, with the Delaunay tetrahedralization's long hull slivers left out.
+pub fn near_edges(
+    positions: &[Vector3<f64>],
+    radii: &[f64],
+    edges: &[(u32, u32)],
+    ratio: f64,
+) -> Vec<(u32, u32)> {
+    edges
+        .iter()
+        .copied()
+        .filter(|&(i, j)| {
+            let (i, j) = (i as usize, j as usize);
+            (positions[j] - positions[i]).norm() <= ratio * (radii[i] + radii[j])
+        })
+        .collect()
+}
+
 impl BeamNetwork {
     /// Bonds grains at `positions` with `radii` (metres; orientations the identity) by beams of
     /// Young's modulus `youngs` (Pa) and Poisson ratio `poisson` on the Delaunay edges.
@@ -40,17 +59,31 @@ impl BeamNetwork {
         Ok(Self::from_edges(positions, radii, &edges, youngs, poisson))
     }
 
-    /// Bonds a packing with the cement of `material` (`E_b`, `ν_b`) on its Delaunay edges.
+    /// Bonds a packing with the cement of `material` (`E_b`, `ν_b`) on its Delaunay edges, or
+    /// on those of them no longer than `bonds.max_length_ratio · (R_i + R_j)` when that is
+    /// set.
     pub fn for_packing(
         packing: &crate::sample::Packing,
         material: &crate::config::MaterialConfig,
+        bonds: &crate::config::BondsConfig,
     ) -> Result<Self, DelaunayError> {
-        Self::delaunay(
+        let points: Vec<[f64; 3]> = packing.positions.iter().map(|p| [p.x, p.y, p.z]).collect();
+        let mut edges = delaunay_edges(&points)?;
+        if bonds.max_length_ratio > 0.0 {
+            edges = near_edges(
+                &packing.positions,
+                &packing.radii,
+                &edges,
+                bonds.max_length_ratio,
+            );
+        }
+        Ok(Self::from_edges(
             &packing.positions,
             &packing.radii,
+            &edges,
             material.beam_youngs_modulus_pa,
             material.beam_poisson,
-        )
+        ))
     }
 
     /// Bonds the given pairs `(i, j)`, `i < j` (for tests and hand-made networks).
@@ -85,6 +118,16 @@ impl BeamNetwork {
                 .push(BeamFrames::at_bonding(ri, rj, &identity, &identity));
         }
         net
+    }
+
+    /// Mean beam length over `R_a + R_b` of the grains it joins, and its largest value.
+    pub fn length_ratios(&self, radii: &[f64]) -> (f64, f64) {
+        let ratio =
+            |k: usize| self.section[k].l0 / (radii[self.a[k] as usize] + radii[self.b[k] as usize]);
+        let n = self.len().max(1) as f64;
+        let mean = (0..self.len()).map(ratio).sum::<f64>() / n;
+        let max = (0..self.len()).map(ratio).fold(0.0, f64::max);
+        (mean, max)
     }
 
     /// Number of beams, intact or broken.

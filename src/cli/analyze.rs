@@ -1,7 +1,9 @@
 //! `crackle analyze DIR`: the crackling-noise statistics from a run's tables alone
 //! (`bursts.csv`, `fragments.csv`, `summary.json`): updates the statistics' keys of
 //! `summary.json` and rewrites `windows.csv`, `strain_bins.csv`, `correlation.csv` and
-//! `burst_series.csv`.
+//! `burst_series.csv`. The settings are the run's own (`DIR/config.toml`), with `--config`
+//! laid over them (e.g. another `[bursts]` window); a run written before crackle saved its
+//! settings falls back to the flags.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -12,6 +14,51 @@ use crackle::analysis::crackling::crackling_stats;
 use crackle::io::{read_bursts, read_fragment_masses, write_atomic, write_stats};
 
 use super::Common;
+
+/// The settings of the run in `args.dir`: its `config.toml`, with `--config`, `--threads`
+/// laid over it; `--preset` and `--seed` would change what the run was and are refused.
+fn run_config(args: &AnalyzeArgs) -> Result<crackle::Config> {
+    let path = args.dir.join(crackle::io::CONFIG_FILE);
+    if !path.exists() {
+        if !args.quiet {
+            eprintln!(
+                "analyze: {} has no {}: using the settings of the command line",
+                args.dir.display(),
+                crackle::io::CONFIG_FILE
+            );
+        }
+        return args.common.resolve();
+    }
+    if args.common.preset.is_some() || args.common.seed.is_some() {
+        return Err(crackle::Error::Setup(format!(
+            "--preset and --seed do not apply to analyze: {} holds the run's own settings",
+            path.display()
+        ))
+        .into());
+    }
+    let base = crackle::io::read_config(&path)?;
+    let text = match &args.common.config {
+        Some(p) => Some((
+            p.display().to_string(),
+            std::fs::read_to_string(p).map_err(|e| crackle::Error::Io {
+                path: p.clone(),
+                message: format!("cannot read config file: {e}"),
+            })?,
+        )),
+        None => None,
+    };
+    let config = base.overlay(
+        text.as_ref().map(|(n, t)| (n.as_str(), t.as_str())),
+        &crackle::Overrides {
+            threads: args.common.threads,
+            ..Default::default()
+        },
+    )?;
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.threads)
+        .build_global();
+    Ok(config)
+}
 
 #[derive(Debug, Args)]
 pub struct AnalyzeArgs {
@@ -26,7 +73,7 @@ pub struct AnalyzeArgs {
 }
 
 pub fn run(args: AnalyzeArgs) -> Result<()> {
-    let config = args.common.resolve()?;
+    let config = run_config(&args)?;
     let started = Instant::now();
     let summary_path = args.dir.join("summary.json");
     let text = std::fs::read_to_string(&summary_path).map_err(|e| crackle::Error::Io {

@@ -78,21 +78,16 @@ fn shared_config(config: &Config) -> String {
     c.to_toml()
 }
 
-pub fn run(args: EnsembleArgs) -> Result<()> {
-    let config = args.common.resolve()?;
-    if args.samples == 0 {
-        return Err(
-            crackle::Error::Setup("--samples 0: expected at least one sample".into()).into(),
-        );
-    }
-    let first_seed = args.first_seed.unwrap_or(config.seed);
-    prepare_out_dir(&args.out)?;
+/// Writes `DIR/ensemble.json` for samples from `first_seed` with `config`, or checks that
+/// the one there holds the same settings (so that a resumed directory never mixes two).
+pub(super) fn claim_ensemble_dir(out: &Path, first_seed: u64, config: &Config) -> Result<()> {
+    prepare_out_dir(out)?;
     let manifest = EnsembleFile {
         crackle_version: env!("CARGO_PKG_VERSION").into(),
         first_seed,
-        config: shared_config(&config),
+        config: shared_config(config),
     };
-    let manifest_path = args.out.join("ensemble.json");
+    let manifest_path = out.join("ensemble.json");
     if manifest_path.exists() {
         let text = std::fs::read_to_string(&manifest_path).map_err(|e| crackle::Error::Io {
             path: manifest_path.clone(),
@@ -115,7 +110,7 @@ pub fn run(args: EnsembleArgs) -> Result<()> {
             return Err(crackle::Error::Setup(format!(
                 "{} holds an ensemble with other parameters (first seed {}, or another \
                  configuration); use another --out or the same settings",
-                args.out.display(),
+                out.display(),
                 old.first_seed
             ))
             .into());
@@ -123,39 +118,55 @@ pub fn run(args: EnsembleArgs) -> Result<()> {
     } else {
         write_json(&manifest_path, &manifest)?;
     }
-    let todo: Vec<(usize, u64)> = members(args.samples, first_seed, args.shard)
-        .into_iter()
-        .filter(|(k, _)| !args.out.join(sample_dir_name(*k)).join(DONE).exists())
-        .collect();
-    let total = members(args.samples, first_seed, args.shard).len();
-    let jobs = args
-        .jobs
-        .unwrap_or(if config.threads == 0 {
-            std::thread::available_parallelism().map_or(1, |n| n.get())
-        } else {
-            config.threads
-        })
-        .clamp(1, todo.len().max(1));
-    if !args.quiet {
-        eprintln!(
-            "ensemble: {} samples in {}{}, {} already done, {} to run, {} at a time",
-            total,
-            args.out.display(),
-            args.shard.map_or(String::new(), |s| format!(
-                " (shard {}/{})",
-                s.index, s.count
-            )),
-            total - todo.len(),
-            todo.len(),
-            jobs
-        );
-    }
+    Ok(())
+}
+
+/// How each sample of an ensemble or a sweep is run.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct SampleOptions {
+    /// No recording of the sample.
+    pub no_recording: bool,
+    /// Particle frames of its recording.
+    pub frames: u64,
+    /// Skip its implicit elastic check.
+    pub no_elastic_check: bool,
+    /// No progress lines.
+    pub quiet: bool,
+}
+
+/// One sample to run: its directory, settings and seed.
+#[derive(Debug, Clone)]
+pub(super) struct Job {
+    /// Its directory (`…/sample-XXXX`).
+    pub dir: PathBuf,
+    /// Its settings (the seed is set from `seed`).
+    pub config: Config,
+    /// Its seed.
+    pub seed: u64,
+    /// How the progress lines name it.
+    pub label: String,
+}
+
+/// Whether the sample in `dir` is finished.
+pub(super) fn is_done(dir: &Path) -> bool {
+    dir.join(DONE).exists()
+}
+
+/// Runs `todo`, `jobs` at a time, each on a pool of one thread; `total` and `done_before`
+/// count the samples of the whole ensemble or sweep for the progress lines.
+pub(super) fn run_jobs(
+    todo: &[Job],
+    jobs: usize,
+    options: &SampleOptions,
+    total: usize,
+    done_before: usize,
+) -> Result<()> {
     let started = Instant::now();
     let next = AtomicUsize::new(0);
-    let finished = AtomicUsize::new(total - todo.len());
+    let finished = AtomicUsize::new(done_before);
     let failures: Mutex<Vec<String>> = Mutex::new(Vec::new());
     std::thread::scope(|scope| {
-        for _ in 0..jobs {
+        for _ in 0..jobs.clamp(1, todo.len().max(1)) {
             scope.spawn(|| {
                 // One sample per core: each worker's sample runs on a pool of one thread.
                 let pool = match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
@@ -167,25 +178,25 @@ pub fn run(args: EnsembleArgs) -> Result<()> {
                 };
                 loop {
                     let i = next.fetch_add(1, Ordering::SeqCst);
-                    let Some(&(k, seed)) = todo.get(i) else { break };
-                    let dir = args.out.join(sample_dir_name(k));
+                    let Some(job) = todo.get(i) else { break };
                     let t = Instant::now();
-                    let outcome = pool.install(|| run_sample(&config, seed, &dir, &args));
+                    let outcome = pool.install(|| run_sample(job, options));
                     let done = finished.fetch_add(1, Ordering::SeqCst) + 1;
                     match outcome {
                         Ok(line) => {
-                            if !args.quiet {
+                            if !options.quiet {
                                 eprintln!(
-                                    "ensemble: {} (seed {seed}) done in {:.0} s: {line} [{done}/{total}, {:.0} s]",
-                                    sample_dir_name(k),
+                                    "{} (seed {}) done in {:.0} s: {line} [{done}/{total}, {:.0} s]",
+                                    job.label,
+                                    job.seed,
                                     t.elapsed().as_secs_f64(),
                                     started.elapsed().as_secs_f64()
                                 );
                             }
                         }
                         Err(e) => {
-                            let msg = format!("{} (seed {seed}): {e:#}", sample_dir_name(k));
-                            eprintln!("ensemble: {msg}");
+                            let msg = format!("{} (seed {}): {e:#}", job.label, job.seed);
+                            eprintln!("crackle: {msg}");
                             failures.lock().unwrap().push(msg);
                         }
                     }
@@ -202,6 +213,63 @@ pub fn run(args: EnsembleArgs) -> Result<()> {
             failures[0]
         );
     }
+    Ok(())
+}
+
+/// Samples run at once: `--jobs`, else one per core (or per `--threads`), at most `todo`.
+pub(super) fn parallel_jobs(jobs: Option<usize>, config: &Config, todo: usize) -> usize {
+    jobs.unwrap_or(if config.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        config.threads
+    })
+    .clamp(1, todo.max(1))
+}
+
+pub fn run(args: EnsembleArgs) -> Result<()> {
+    let config = args.common.resolve()?;
+    if args.samples == 0 {
+        return Err(
+            crackle::Error::Setup("--samples 0: expected at least one sample".into()).into(),
+        );
+    }
+    let first_seed = args.first_seed.unwrap_or(config.seed);
+    claim_ensemble_dir(&args.out, first_seed, &config)?;
+    let all = members(args.samples, first_seed, args.shard);
+    let todo: Vec<Job> = all
+        .iter()
+        .filter(|(k, _)| !is_done(&args.out.join(sample_dir_name(*k))))
+        .map(|&(k, seed)| Job {
+            dir: args.out.join(sample_dir_name(k)),
+            config: config.clone(),
+            seed,
+            label: format!("ensemble: {}", sample_dir_name(k)),
+        })
+        .collect();
+    let total = all.len();
+    let jobs = parallel_jobs(args.jobs, &config, todo.len());
+    if !args.quiet {
+        eprintln!(
+            "ensemble: {} samples in {}{}, {} already done, {} to run, {} at a time",
+            total,
+            args.out.display(),
+            args.shard.map_or(String::new(), |s| format!(
+                " (shard {}/{})",
+                s.index, s.count
+            )),
+            total - todo.len(),
+            todo.len(),
+            jobs
+        );
+    }
+    let started = Instant::now();
+    let options = SampleOptions {
+        no_recording: args.no_recording,
+        frames: args.frames,
+        no_elastic_check: args.no_elastic_check,
+        quiet: args.quiet,
+    };
+    run_jobs(&todo, jobs, &options, total, total - todo.len())?;
     if !args.quiet {
         eprintln!(
             "ensemble: {total} samples done in {:.1} s -> {} (pool them with `crackle aggregate {}`)",
@@ -214,7 +282,8 @@ pub fn run(args: EnsembleArgs) -> Result<()> {
 }
 
 /// One sample, from scratch (a half-finished directory is cleared first).
-fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Result<String> {
+fn run_sample(job: &Job, options: &SampleOptions) -> Result<String> {
+    let (dir, seed) = (job.dir.as_path(), job.seed);
     let t = Instant::now();
     if dir.exists() {
         std::fs::remove_dir_all(dir).map_err(|e| crackle::Error::Io {
@@ -223,7 +292,7 @@ fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Re
         })?;
     }
     prepare_out_dir(dir)?;
-    let mut config = config.clone();
+    let mut config = job.config.clone();
     config.seed = seed;
     config.threads = 1;
     let (packing, report) = sediment(&config, &mut Silent);
@@ -242,7 +311,7 @@ fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Re
     };
     crackle::io::write_packing(dir, &packing, &meta)?;
     let compression = crackle::experiment::prepare(&packing, &config)?;
-    let rec = if args.no_recording {
+    let rec = if options.no_recording {
         None
     } else {
         let path = dir.join("run.rrd");
@@ -255,9 +324,9 @@ fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Re
                 .set_sinks(vec![Box::new(sink) as Box<dyn rerun::sink::LogSink>])?,
         )
     };
-    let options = RunOptions {
-        frames: args.frames,
-        elastic_check: !args.no_elastic_check,
+    let run_options = RunOptions {
+        frames: options.frames,
+        elastic_check: !options.no_elastic_check,
         quiet: true,
         label: sample_dir_name(0),
         checkpoints: false,
@@ -268,7 +337,7 @@ fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Re
         compression,
         dir,
         rec,
-        &options,
+        &run_options,
         &mut Silent,
     )?;
     if let Some(d) = divergence {
@@ -282,12 +351,15 @@ fn run_sample(config: &Config, seed: u64, dir: &Path, args: &EnsembleArgs) -> Re
         },
     )?;
     Ok(format!(
-        "peak {:.1} MPa at ε = {:.5}, {} bursts (largest {}), ξ = {:.2}",
+        "peak {:.1} MPa at ε = {:.5}, {} bursts (largest {}), ξ = {:.2}, residues {:.2} / {:.2}, band {:.0}°",
         s.peak_stress_pa * 1e-6,
         s.peak_strain,
         s.bursts,
         s.largest_burst,
-        s.stats.xi_all
+        s.stats.xi_all,
+        s.largest_fragment_mass_fraction,
+        s.second_fragment_mass_fraction,
+        s.band_angle_deg
     ))
 }
 
@@ -308,18 +380,11 @@ pub struct AggregateArgs {
     quiet: bool,
 }
 
-pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
-    let config = args.common.resolve()?;
-    if !(args.ratio_bin > 0.0 && args.ratio_bin.is_finite()) {
-        return Err(crackle::Error::Setup(format!(
-            "--ratio-bin {}: expected a number > 0",
-            args.ratio_bin
-        ))
-        .into());
-    }
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&args.dir)
+/// The finished samples (`sample-XXXX/done.json`) of an ensemble directory, in order.
+pub(super) fn finished_samples(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut dirs: Vec<PathBuf> = std::fs::read_dir(dir)
         .map_err(|e| crackle::Error::Io {
-            path: args.dir.clone(),
+            path: dir.to_path_buf(),
             message: format!("cannot read the ensemble directory: {e}"),
         })?
         .filter_map(|e| e.ok().map(|e| e.path()))
@@ -331,6 +396,27 @@ pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
         })
         .collect();
     dirs.sort();
+    Ok(dirs)
+}
+
+pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
+    let config = args.common.resolve()?;
+    if !(args.ratio_bin > 0.0 && args.ratio_bin.is_finite()) {
+        return Err(crackle::Error::Setup(format!(
+            "--ratio-bin {}: expected a number > 0",
+            args.ratio_bin
+        ))
+        .into());
+    }
+    if args.dir.join(super::sweep::SWEEP_FILE).exists() {
+        return super::versus::aggregate_sweep(
+            &args.dir,
+            args.ratio_bin,
+            args.no_recording,
+            args.quiet,
+        );
+    }
+    let dirs = finished_samples(&args.dir)?;
     if dirs.is_empty() {
         return Err(crackle::Error::Setup(format!(
             "{}: no finished sample (sample-XXXX/{DONE}) to aggregate",

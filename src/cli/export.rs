@@ -49,7 +49,7 @@ pub fn run(args: ExportArgs) -> Result<()> {
         None => sediment(&config, &mut Reporter::new(args.quiet)).0,
     };
     let m = &config.material;
-    let net = BeamNetwork::for_packing(&packing, m)?;
+    let net = BeamNetwork::for_packing(&packing, m, &config.bonds)?;
     if let Some(path) = &args.lammps {
         write_atomic(
             path,

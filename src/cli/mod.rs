@@ -11,6 +11,8 @@ mod export;
 mod progress;
 mod run;
 mod sample;
+mod sweep;
+mod versus;
 
 use std::path::{Path, PathBuf};
 
@@ -48,8 +50,15 @@ enum Command {
     /// where it stopped; --shard I/K for a cluster's array job.
     Ensemble(ensemble::EnsembleArgs),
     /// Pool the finished samples of an ensemble as the paper does (windows, strain bins,
-    /// fragments); writes DIR/aggregate.json, tables and DIR/aggregate.rrd.
+    /// fragments); writes DIR/aggregate.json, tables and DIR/aggregate.rrd. On a sweep: one
+    /// row of the reproduction metrics per point (DIR/sweep.csv, sweep.json, sweep.rrd).
     Aggregate(ensemble::AggregateArgs),
+    /// Run the Cartesian product of parameter values × seeds (--set KEY=V1,V2,…), one
+    /// ensemble directory per point; resumable, --shard I/K.
+    Sweep(sweep::SweepArgs),
+    /// The reproduction table of a run, an ensemble or a sweep point: each quantity of the
+    /// paper, its value there, the accepted band, crackle's value ± standard error, verdict.
+    VersusPaper(versus::VersusArgs),
     /// Time a stage of the pipeline (benchmark; figures go to docs/performance.md).
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
@@ -153,6 +162,8 @@ pub fn main() -> Result<()> {
         Command::Compare(args) => compare::run(args),
         Command::Ensemble(args) => ensemble::run(args),
         Command::Aggregate(args) => ensemble::aggregate_run(args),
+        Command::Sweep(args) => sweep::run(args),
+        Command::VersusPaper(args) => versus::run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {
             let config = args.common.resolve()?;

@@ -269,6 +269,7 @@ pub(super) fn compress(
         );
     }
     let mut c = compression;
+    crackle::io::write_config(out, config)?;
     let implicit = if options.elastic_check {
         let check = ImplicitCheck::new(&c, config.compression.elastic_check_fraction)?;
         if !options.quiet {

@@ -23,6 +23,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::Config;
+use crate::bonds::beam::{BreakThresholds, weibull_factors};
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::ContactParams;
 use crate::engine::{BeamBreak, Bodies, Engine, EngineParams};
@@ -198,7 +199,7 @@ pub struct Compression {
 impl Compression {
     /// Bonds `packing` on its Delaunay edges and sets up the loading of `config`.
     pub fn new(packing: &Packing, config: &Config) -> Result<Self, Error> {
-        let net = BeamNetwork::for_packing(packing, &config.material)?;
+        let net = BeamNetwork::for_packing(packing, &config.material, &config.bonds)?;
         Self::with_network(packing, net, config)
     }
 
@@ -261,15 +262,29 @@ impl Compression {
             skin: c.skin_rmin * packing.r_min_m,
             friction: m.friction,
             tangential_ratio: c.tangential_ratio,
+            tangential_law: c.tangential_law,
+            tangential_viscosity: c.tangential_viscosity,
         };
+        let b = &config.bonds;
         let params = EngineParams {
             dt_fraction: c.dt_fraction,
             beam_damping_ratio: c.beam_damping_ratio,
             beam_damping_rotation: c.beam_damping_rotation,
+            beam_viscosity_dt: c.beam_viscosity_dt,
+            local_damping: c.local_damping,
+            thresholds: BreakThresholds {
+                strain: b.strain_threshold,
+                angle: b.bending_threshold_deg.to_radians(),
+                scope: b.breaking,
+            },
             contacts: Some(contacts),
             ..Default::default()
         };
+        let beams = net.len();
         let mut engine = Engine::new(bodies, net, params);
+        if b.weibull_shape > 0.0 {
+            engine.set_threshold_factors(weibull_factors(beams, b.weibull_shape, config.seed));
+        }
         if let Some(cp) = engine.params.contacts.as_mut() {
             cp.damping = c.contact_damping_dt * engine.dt;
         }

@@ -13,6 +13,20 @@
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// The tangential force between unbonded grains in contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TangentialLaw {
+    /// A Cundall–Strack spring on the accumulated tangential displacement, capped at
+    /// `μ F_n` (static friction: grains can stick).
+    Spring,
+    /// Viscous Coulomb friction `F_t = −γ v_t` capped at `μ F_n` (Pöschel & Schwager's
+    /// GranDyn, the code the paper cites): no sticking, the force vanishes with the sliding
+    /// speed.
+    Viscous,
+}
 
 /// Parameters of the damped Hertz contacts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -32,6 +46,22 @@ pub struct ContactParams {
     /// `1.5 k_p √ξ`. The paper does not give it; 2/7 is the usual choice (equal normal and
     /// tangential oscillation periods for a sphere).
     pub tangential_ratio: f64,
+    /// The tangential law. Default [`TangentialLaw::Spring`].
+    pub tangential_law: TangentialLaw,
+    /// `γ` of the viscous law as a fraction of `m_red/Δt`.
+    pub tangential_viscosity: f64,
+}
+
+/// The viscous Coulomb force of a contact: `−γ v_t` capped at `μ F_n`. Returns the force on
+/// grain i for the tangential relative velocity `v_t` of its contact point.
+pub fn viscous_friction(v_t: &Vector3<f64>, gamma: f64, mu: f64, f_normal: f64) -> Vector3<f64> {
+    let mut f = -*v_t * gamma;
+    let limit = mu * f_normal;
+    let magnitude = f.norm();
+    if magnitude > limit {
+        f *= limit / magnitude;
+    }
+    f
 }
 
 /// The tangential (Cundall–Strack) force of a contact: a spring on the accumulated tangential

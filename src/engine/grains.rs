@@ -72,6 +72,27 @@ wide_fn! {
     }
 }
 
+/// Cundall's non-viscous local damping of a force `f` on a body moving with velocity `v`
+/// (or a moment and an angular velocity): each component reduced by `α |f_k|` against the
+/// sign of `v_k` (nothing where `v_k = 0`). It removes the fraction `α` of the work per cycle
+/// of an oscillation, whatever its frequency, and leaves a body at rest or in steady motion
+/// under balanced forces alone.
+#[inline(always)]
+pub(crate) fn damped(f: V3, v: &V3, alpha: f64) -> V3 {
+    let mut out = f;
+    for k in 0..3 {
+        let s = if v[k] > 0.0 {
+            1.0
+        } else if v[k] < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        out[k] -= alpha * f[k].abs() * s;
+    }
+    out
+}
+
 wide_fn! {
     /// Each grain's orientation as a rotation matrix.
     pub(super) fn rotation_matrices(rot: &mut [Matrix3<f64>], q: &[UnitQuaternion<f64>]) {
@@ -89,6 +110,7 @@ wide_fn! {
     /// angular velocity.
     pub(super) fn correct(
         dt: f64,
+        local_damping: f64,
         p: &mut [V3],
         x1: &mut [V3],
         x2: &mut [V3],
@@ -127,12 +149,21 @@ wide_fn! {
                 q[i] = UnitQuaternion::from_scaled_axis(w_old[i] * dt) * q_old[i];
                 continue;
             }
-            let delta = f[i] / m[i] * (0.5 * dt * dt) - x2[i];
+            // Cundall's local damping against the predicted velocities (signs only).
+            let (force, torque) = if local_damping > 0.0 {
+                (
+                    damped(f[i], &x1[i], local_damping),
+                    damped(tq[i], &w0[i], local_damping),
+                )
+            } else {
+                (f[i], tq[i])
+            };
+            let delta = force / m[i] * (0.5 * dt * dt) - x2[i];
             p[i] += GEAR_C[0] * delta;
             x1[i] += GEAR_C[1] * delta;
             x2[i] += GEAR_C[2] * delta;
             x3[i] += GEAR_C[3] * delta;
-            let delta = tq[i] / inertia[i] * dt - w1[i];
+            let delta = torque / inertia[i] * dt - w1[i];
             w0[i] += GEAR_C_FIRST_ORDER[0] * delta;
             w1[i] += GEAR_C_FIRST_ORDER[1] * delta;
             w2[i] += GEAR_C_FIRST_ORDER[2] * delta;

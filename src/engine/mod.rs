@@ -6,13 +6,16 @@
 //! 1. predict positions, velocities and angular velocities (Gear, Pascal's triangle); the
 //!    predicted orientation turns the old one by the integral of the predictor's `ω(t)`;
 //! 2. beam loads at the predicted state, in parallel, one buffer entry per beam
-//!    (elastic, plus a dashpot on the axial and relative angular velocity);
-//! 3. breaking: every intact, elongated beam whose criterion (paper Eq. 8) exceeds 1 breaks
-//!    in this step — it exerts nothing from this step on, and a [`BeamBreak`] event is
-//!    handed out of the step;
+//!    (elastic, plus dashpots on the axial and relative angular velocity: a damping ratio
+//!    and a Kelvin–Voigt time, both optional);
+//! 3. breaking: every intact beam whose criterion (paper Eq. 8, with the run's
+//!    [`BreakingScope`](crate::bonds::beam::BreakingScope) and the beam's thresholds) exceeds
+//!    1 breaks in this step — it exerts nothing from this step on, and a [`BeamBreak`] event
+//!    is handed out of the step;
 //! 4. gather: each grain sums its beams' loads in a fixed order (no float atomics), so one
 //!    and many threads give the same bits;
-//! 5. correct (Gear), fixed grains excepted; orientations turn by the mean of the forward
+//! 5. correct (Gear), fixed grains excepted, with Cundall's local damping of the forces and
+//!    moments when it is on; orientations turn by the mean of the forward
 //!    (from the old state) and backward (from the corrected state) integrals of `ω(t)`.
 //!
 //! Steps 1 and 4–5 are one parallel pass over the grains each (`grains.rs`), step 2 one over
@@ -34,7 +37,10 @@ use crate::bonds::beam::{
     stored_energy,
 };
 use crate::bonds::network::BeamNetwork;
-use crate::contacts::{ContactList, ContactParams, cundall_strack, hertz_normal, hertz_stiffness};
+use crate::contacts::{
+    ContactList, ContactParams, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness,
+    viscous_friction,
+};
 use std::collections::HashSet;
 
 mod grains;
@@ -190,6 +196,14 @@ pub struct EngineParams {
     /// Whether the beam dashpots act on the relative rotation of the ends too (else on the
     /// elongation rate only, as the paper's "added to the axial force"). Default true.
     pub beam_damping_rotation: bool,
+    /// Kelvin–Voigt time of the beams in units of the time step: a dashpot of `k A_b` on
+    /// the elongation rate (and `(EI/l0) A_b` on the relative angular velocity, with
+    /// `beam_damping_rotation`), added to those of `beam_damping_ratio`. Default 0.
+    pub beam_viscosity_dt: f64,
+    /// Cundall's local damping `α` of the free grains: each component of a grain's force
+    /// (moment) is reduced by `α` times its magnitude against the sign of the grain's
+    /// velocity (angular velocity). Default 0.
+    pub local_damping: f64,
     /// Breaking thresholds. Default `ε_th = 0.003`, `Θ_th = 2°`.
     pub thresholds: BreakThresholds,
     /// Whether beams break at all. Default true.
@@ -206,6 +220,8 @@ impl Default for EngineParams {
             dt_fraction: 0.1,
             beam_damping_ratio: 0.0,
             beam_damping_rotation: true,
+            beam_viscosity_dt: 0.0,
+            local_damping: 0.0,
             thresholds: BreakThresholds::default(),
             breaking: true,
             contacts: None,
@@ -234,9 +250,12 @@ pub struct Engine {
     /// Moment each grain felt in the last step, N·m.
     pub moment: Vec<Vector3<f64>>,
     loads: Vec<EndLoads>,
-    /// Dashpot coefficients of each beam (see [`dashpots`]), for `dashpot_ratio`.
+    /// Dashpot coefficients of each beam (see [`dashpots`]), for the settings `dashpot_key`.
     dashpot: Vec<[f64; 2]>,
-    dashpot_ratio: f64,
+    dashpot_key: (f64, f64, f64),
+    /// Each beam's factors on `ε_th` and `Θ_th` (threshold disorder); empty: all beams have
+    /// the thresholds of the parameters.
+    threshold_factors: Vec<[f64; 2]>,
     /// Scratch: each grain's rotation matrix.
     rot: Vec<Matrix3<f64>>,
     /// The beams' kernels, if every beam has one (else empty: the general element is used).
@@ -356,20 +375,29 @@ impl From<BeamLoad> for EndLoads {
     }
 }
 
-/// Dashpot coefficients of each beam for the damping ratio `zeta`: on the elongation rate
-/// (`2ζ√(k m_red)`, N·s/m) and on the relative angular velocity (`2ζ√((EI/l0) I_red)`,
-/// N·m·s), with the reduced mass and moment of inertia of the two grains.
-fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64) -> Vec<[f64; 2]> {
+/// Dashpot coefficients of each beam for the damping ratio `zeta` and the Kelvin–Voigt time
+/// `time_s`: on the elongation rate (`2ζ√(k m_red) + k A_b`, N·s/m) and on the relative
+/// angular velocity (`2ζ√((EI/l0) I_red) + (EI/l0) A_b`, N·m·s), with the reduced mass and
+/// moment of inertia of the two grains. Empty when both are zero.
+fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64, time_s: f64) -> Vec<[f64; 2]> {
+    if zeta <= 0.0 && time_s <= 0.0 {
+        return Vec::new();
+    }
     (0..net.len())
         .map(|k| {
             let (i, j) = (net.a[k] as usize, net.b[k] as usize);
             let s = &net.section[k];
             let m_red = b.mass[i] * b.mass[j] / (b.mass[i] + b.mass[j]);
             let i_red = b.inertia[i] * b.inertia[j] / (b.inertia[i] + b.inertia[j]);
-            [
+            let mut c = [
                 2.0 * zeta * (s.axial_stiffness() * m_red).sqrt(),
                 2.0 * zeta * (s.bending_stiffness() * i_red).sqrt(),
-            ]
+            ];
+            if time_s > 0.0 {
+                c[0] += s.axial_stiffness() * time_s;
+                c[1] += s.bending_stiffness() * time_s;
+            }
+            c
         })
         .collect()
 }
@@ -398,6 +426,7 @@ struct BeamInputs<'a> {
     net: &'a BeamNetwork,
     params: &'a EngineParams,
     dashpot: &'a [[f64; 2]],
+    threshold_factors: &'a [[f64; 2]],
     kernels: &'a [BeamKernel],
     pos: &'a [Vector3<f64>],
     rot: &'a [Matrix3<f64>],
@@ -418,13 +447,15 @@ wide_fn! {
             net,
             params,
             dashpot,
+            threshold_factors,
             kernels,
             pos,
             rot,
             vel,
             w,
         } = *inp;
-        let damped = params.beam_damping_ratio > 0.0 && dashpot.len() == net.len();
+        let damped = dashpot.len() == net.len();
+        let disorder = threshold_factors.len() == net.len();
         let fast = kernels.len() == net.len();
         // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
         // so that the loop checks only the two grain indices of each beam.
@@ -436,7 +467,12 @@ wide_fn! {
             &net.intact[beams.clone()],
         );
         let kernels = if fast { &kernels[beams.clone()] } else { &[] };
-        let dashpot = if damped { &dashpot[beams] } else { &[] };
+        let dashpot = if damped { &dashpot[beams.clone()] } else { &[] };
+        let factors = if disorder {
+            &threshold_factors[beams]
+        } else {
+            &[]
+        };
         let grains = pos.len();
         let (rot, vel, w) = (&rot[..grains], &vel[..grains], &w[..grains]);
         for o in 0..n {
@@ -457,6 +493,14 @@ wide_fn! {
                 continue;
             }
             let (i, j) = (ends_a[o] as usize, ends_b[o] as usize);
+            let scaled;
+            let thresholds = if disorder {
+                let [fs, fa] = factors[o];
+                scaled = params.thresholds.scaled(fs, fa);
+                &scaled
+            } else {
+                &params.thresholds
+            };
             // The kernel when every beam has one (grains bonded in their reference
             // orientation), the general element otherwise.
             let (d, mut load, criterion) = if fast {
@@ -464,7 +508,7 @@ wide_fn! {
                 let d = deformation_fast(kernel, pos[i], &rot[i], pos[j], &rot[j]);
                 let criterion = params
                     .breaking
-                    .then(|| break_criterion_fast(kernel, &d, &params.thresholds))
+                    .then(|| break_criterion_fast(kernel, &d, thresholds))
                     .flatten();
                 (d, elastic_load_fast(kernel, &d), criterion)
             } else {
@@ -472,7 +516,7 @@ wide_fn! {
                 let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
                 let criterion = params
                     .breaking
-                    .then(|| break_criterion(s, &d, &params.thresholds))
+                    .then(|| break_criterion(s, &d, thresholds))
                     .flatten();
                 (d, elastic_load(s, &d), criterion)
             };
@@ -510,6 +554,7 @@ fn beam_loads(
     net: &BeamNetwork,
     params: &EngineParams,
     dashpot: &[[f64; 2]],
+    threshold_factors: &[[f64; 2]],
     kernels: &[BeamKernel],
     pos: &[Vector3<f64>],
     q: &[UnitQuaternion<f64>],
@@ -530,6 +575,7 @@ fn beam_loads(
         net,
         params,
         dashpot,
+        threshold_factors,
         kernels,
         pos,
         rot,
@@ -630,6 +676,7 @@ impl Engine {
         moment.resize(pairs, (zero, zero));
         history_out.resize(pairs, zero);
         let radius = &self.bodies.radius;
+        let mass = &self.bodies.mass;
         let dt = self.dt;
         let cl = &self.contact_list;
         let contact = |&(i, j): &(u32, u32), &history: &Vector3<f64>| -> ContactResult {
@@ -652,9 +699,18 @@ impl Engine {
             let v_rel =
                 (vel[i] + w[i].cross(&(-n * radius[i]))) - (vel[j] + w[j].cross(&(n * radius[j])));
             let v_t = v_rel - n * n.dot(&v_rel);
-            let k_t = cp.tangential_ratio * 1.5 * k * xi.sqrt();
             let mut h = history;
-            let f_t = cundall_strack(&mut h, &n, &v_t, dt, k_t, cp.friction, f_n);
+            let f_t = match cp.tangential_law {
+                TangentialLaw::Spring => {
+                    let k_t = cp.tangential_ratio * 1.5 * k * xi.sqrt();
+                    cundall_strack(&mut h, &n, &v_t, dt, k_t, cp.friction, f_n)
+                }
+                TangentialLaw::Viscous => {
+                    let m_red = mass[i] * mass[j] / (mass[i] + mass[j]);
+                    let gamma = cp.tangential_viscosity * m_red / dt;
+                    viscous_friction(&v_t, gamma, cp.friction, f_n)
+                }
+            };
             let m_i = (-n * radius[i]).cross(&f_t);
             let m_j = (n * radius[j]).cross(&(-f_t));
             (n * f_n + f_t, m_i, m_j, h)
@@ -717,13 +773,40 @@ impl Engine {
             });
     }
 
-    /// Recomputes the beams' dashpot coefficients if the damping ratio changed.
+    /// Recomputes the beams' dashpot coefficients if the damping settings or the time step
+    /// changed.
     fn refresh_dashpots(&mut self) {
-        if self.dashpot_ratio != self.params.beam_damping_ratio
-            || self.dashpot.len() != self.net.len()
-        {
-            self.dashpot = dashpots(&self.net, &self.bodies, self.params.beam_damping_ratio);
-            self.dashpot_ratio = self.params.beam_damping_ratio;
+        let p = &self.params;
+        let key = (p.beam_damping_ratio, p.beam_viscosity_dt, self.dt);
+        if self.dashpot_key != key {
+            self.dashpot = dashpots(
+                &self.net,
+                &self.bodies,
+                p.beam_damping_ratio,
+                p.beam_viscosity_dt * self.dt,
+            );
+            self.dashpot_key = key;
+        }
+    }
+
+    /// Gives each beam its own thresholds: beam `k`'s `ε_th` and `Θ_th` are those of the
+    /// parameters times `factors[k]` (the threshold disorder); an empty list restores the
+    /// same thresholds for all. Panics if the list is neither empty nor one pair per beam.
+    pub fn set_threshold_factors(&mut self, factors: Vec<[f64; 2]>) {
+        assert!(
+            factors.is_empty() || factors.len() == self.net.len(),
+            "{} threshold factors for {} beams",
+            factors.len(),
+            self.net.len()
+        );
+        self.threshold_factors = factors;
+    }
+
+    /// Each beam's thresholds (the parameters' times the beam's disorder factors).
+    pub fn beam_thresholds(&self, k: usize) -> BreakThresholds {
+        match self.threshold_factors.get(k) {
+            Some(&[fs, fa]) => self.params.thresholds.scaled(fs, fa),
+            None => self.params.thresholds,
         }
     }
 
@@ -748,6 +831,7 @@ impl Engine {
                 &engine.net,
                 &engine.params,
                 &engine.dashpot,
+                &engine.threshold_factors,
                 &engine.kernels,
                 &pos,
                 &q,
@@ -824,7 +908,8 @@ impl Engine {
             moment: vec![Vector3::zeros(); n],
             loads: vec![EndLoads::default(); beams],
             dashpot: Vec::new(),
-            dashpot_ratio: 0.0,
+            dashpot_key: (0.0, 0.0, f64::NAN),
+            threshold_factors: Vec::new(),
             rot: Vec::new(),
             kernels: Vec::new(),
             scratch: GearScratch::default(),
@@ -1029,11 +1114,20 @@ impl Engine {
             b.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.q[i];
         }
         let breaks = self.evaluate(&v, &w, Evaluation::default());
+        let alpha = self.params.local_damping;
         let b = &mut self.bodies;
         for i in 0..n {
             if !b.fixed[i] {
-                v[i] += self.force[i] / b.mass[i] * (0.5 * dt);
-                w[i] += self.moment[i] / b.inertia[i] * (0.5 * dt);
+                let (f, m) = if alpha > 0.0 {
+                    (
+                        grains::damped(self.force[i], &v[i], alpha),
+                        grains::damped(self.moment[i], &w[i], alpha),
+                    )
+                } else {
+                    (self.force[i], self.moment[i])
+                };
+                v[i] += f / b.mass[i] * (0.5 * dt);
+                w[i] += m / b.inertia[i] * (0.5 * dt);
             }
             b.x1[i] = v[i] * dt;
             b.w0[i] = w[i];
@@ -1057,6 +1151,7 @@ impl Engine {
             &self.net,
             &self.params,
             &self.dashpot,
+            &self.threshold_factors,
             &self.kernels,
             &b.pos,
             &b.q,
@@ -1216,6 +1311,7 @@ impl Engine {
         );
         let (loads, offsets, incidence) = (&self.loads, &self.offsets, &self.incidence);
         let external = &self.external_force;
+        let local_damping = self.params.local_damping;
         let b = &mut self.bodies;
         let (force, moment) = (&mut self.force, &mut self.moment);
         let (old_q, old_w, forward) = (&scratch.old_q, &scratch.old_w, &scratch.forward);
@@ -1266,8 +1362,25 @@ impl Engine {
                         contacts,
                     );
                     grains::correct(
-                        dt, p, x1, x2, x3, fixed, f, m, q, w0, w1, w2, w3, tq, inertia, q_old,
-                        w_old, fwd,
+                        dt,
+                        local_damping,
+                        p,
+                        x1,
+                        x2,
+                        x3,
+                        fixed,
+                        f,
+                        m,
+                        q,
+                        w0,
+                        w1,
+                        w2,
+                        w3,
+                        tq,
+                        inertia,
+                        q_old,
+                        w_old,
+                        fwd,
                     )
                 },
             );

@@ -71,3 +71,94 @@ pub fn log_aggregate(
     let _ = rec.flush_blocking();
     Ok(())
 }
+
+/// One point of a sweep for [`log_sweep`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct SweepPoint {
+    /// How the point is labelled in the views (its directory and settings).
+    pub label: String,
+    /// The value of each swept key, as given on the command line.
+    pub values: Vec<String>,
+    /// `(metric, value, standard error)` of the reproduction table.
+    pub metrics: Vec<(String, f64, f64)>,
+}
+
+/// Logs a sweep (`DIR/sweep.rrd`): for each metric and each swept key, a 2D plot
+/// `sweep/<metric>/vs/<key>` of the metric (y) against the key's value (x; the values of a
+/// key that is not a number are placed at 0, 1, 2, … in their order, named in the legend
+/// document `sweep/axes`), each point labelled with its settings and with a vertical bar of
+/// ± one standard error. Flushes.
+pub fn log_sweep(
+    rec: &RecordingStream,
+    keys: &[String],
+    points: &[SweepPoint],
+) -> Result<(), rerun::RecordingStreamError> {
+    let mut legend = String::from("# Sweep axes\n\n");
+    // x of each point for each key: the number itself, or the index of the word.
+    let xs: Vec<Vec<f64>> = (0..keys.len())
+        .map(|k| {
+            let words: Vec<&str> = points.iter().map(|p| p.values[k].as_str()).collect();
+            let numeric = words.iter().all(|w| w.parse::<f64>().is_ok());
+            legend.push_str(&format!("- `{}`: ", keys[k]));
+            if numeric {
+                legend.push_str("its value\n");
+                words.iter().map(|w| w.parse::<f64>().unwrap()).collect()
+            } else {
+                let mut distinct: Vec<&str> = Vec::new();
+                for w in &words {
+                    if !distinct.contains(w) {
+                        distinct.push(w);
+                    }
+                }
+                let names: Vec<String> = distinct
+                    .iter()
+                    .enumerate()
+                    .map(|(i, w)| format!("{i} = {w}"))
+                    .collect();
+                legend.push_str(&format!("{}\n", names.join(", ")));
+                words
+                    .iter()
+                    .map(|w| distinct.iter().position(|d| d == w).unwrap() as f64)
+                    .collect()
+            }
+        })
+        .collect();
+    rec.log_static("sweep/axes", &rerun::TextDocument::from_markdown(legend))?;
+    let Some(first) = points.first() else {
+        let _ = rec.flush_blocking();
+        return Ok(());
+    };
+    for (m, (metric, _, _)) in first.metrics.iter().enumerate() {
+        for (k, key) in keys.iter().enumerate() {
+            let mut pos = Vec::new();
+            let mut labels = Vec::new();
+            let mut bars = Vec::new();
+            for (p, point) in points.iter().enumerate() {
+                let Some(&(_, v, se)) = point.metrics.get(m) else {
+                    continue;
+                };
+                if !v.is_finite() {
+                    continue;
+                }
+                let x = xs[k][p] as f32;
+                pos.push([x, v as f32]);
+                labels.push(point.label.clone());
+                if se.is_finite() {
+                    bars.push(vec![[x, (v - se) as f32], [x, (v + se) as f32]]);
+                }
+            }
+            let path = format!("sweep/{metric}/vs/{key}");
+            rec.log_static(
+                path.as_str(),
+                &rerun::Points2D::new(pos)
+                    .with_labels(labels)
+                    .with_radii([rerun::Radius::new_ui_points(5.0)]),
+            )?;
+            if !bars.is_empty() {
+                rec.log_static(format!("{path}/se"), &rerun::LineStrips2D::new(bars))?;
+            }
+        }
+    }
+    let _ = rec.flush_blocking();
+    Ok(())
+}
