@@ -395,6 +395,11 @@ pub struct BurstConfig {
     pub strain_bin: f64,
     /// Bursts in the moving average of the burst size. Default 50 (the paper's).
     pub moving_average: usize,
+    /// Fragments of at most this many grains are powder: the fragment-mass fit of the
+    /// intermediate range leaves them out, with the two residues. Default 4 (the paper's
+    /// powder is "a single particle or a few particles up to 3–4"). 0 fits every fragment
+    /// but the residues.
+    pub powder_grains: usize,
 }
 
 impl Default for BurstConfig {
@@ -405,6 +410,7 @@ impl Default for BurstConfig {
             window: 200,
             strain_bin: 0.0005,
             moving_average: 50,
+            powder_grains: 4,
         }
     }
 }

@@ -22,7 +22,8 @@
 use serde::Serialize;
 
 use crate::analysis::crackling::{
-    BurstRecord, StatsParams, fit_fragment_masses, fit_sizes, window_stats,
+    BurstRecord, FragmentSize, StatsParams, fit_fragment_masses, fit_sizes, intermediate_masses,
+    window_stats,
 };
 use crate::analysis::powerlaw::{Domain, fit};
 use crate::error::Error;
@@ -73,8 +74,8 @@ pub struct SampleData {
     pub seed: u64,
     /// Its bursts in time order.
     pub bursts: Vec<BurstRecord>,
-    /// Its fragment masses by decreasing mass, kg.
-    pub fragment_masses: Vec<f64>,
+    /// Its fragments by decreasing mass.
+    pub fragments: Vec<FragmentSize>,
     /// Its beams (the upper end of the size support).
     pub beams: usize,
     /// Its diameter `D0`, m.
@@ -285,11 +286,13 @@ fn pooled_group(
     }
 }
 
-/// Pools `samples` with windows of `window` bursts and bins of `ε/ε_c` of width `ratio_bin`.
+/// Pools `samples` with windows of `window` bursts and bins of `ε/ε_c` of width `ratio_bin`;
+/// fragments of at most `powder_grains` grains are left out of the mass fit.
 pub fn aggregate(
     samples: &[SampleData],
     window: usize,
     ratio_bin: f64,
+    powder_grains: usize,
 ) -> Result<Aggregate, Error> {
     if samples.is_empty() {
         return Err(Error::Setup("no finished sample to aggregate".into()));
@@ -308,6 +311,7 @@ pub fn aggregate(
         moving_average: 1,
         beams: s.beams,
         diameter_m: s.diameter_m,
+        powder_grains,
     };
     let domain = Domain::Discrete {
         x_min: 1,
@@ -394,10 +398,9 @@ pub fn aggregate(
     let intermediate: Vec<f64> = samples
         .iter()
         .flat_map(|s| {
-            let total: f64 = s.fragment_masses.iter().sum();
-            s.fragment_masses
-                .iter()
-                .skip(2)
+            let total: f64 = s.fragments.iter().map(|f| f.mass_kg).sum();
+            intermediate_masses(&s.fragments, powder_grains)
+                .into_iter()
                 .map(move |m| m / total)
                 .collect::<Vec<_>>()
         })
@@ -490,7 +493,16 @@ mod tests {
                         }
                     })
                     .collect(),
-                fragment_masses: vec![1.0, 0.5],
+                fragments: vec![
+                    FragmentSize {
+                        mass_kg: 1.0,
+                        particles: 10,
+                    },
+                    FragmentSize {
+                        mass_kg: 0.5,
+                        particles: 5,
+                    },
+                ],
                 beams: n_max,
                 diameter_m: 1e-3,
                 peak_strain: 0.01,
@@ -501,7 +513,7 @@ mod tests {
                 scalars: SampleScalars::default(),
             })
             .collect();
-        let a = aggregate(&samples, 200, 0.1).unwrap();
+        let a = aggregate(&samples, 200, 0.1, 4).unwrap();
         assert_eq!(a.bursts, 1200);
         assert_eq!(a.windows.len(), 2);
         for w in &a.windows {

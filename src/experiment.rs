@@ -7,7 +7,7 @@ use serde::Serialize;
 use crate::Config;
 use crate::analysis::bursts::{Burst, group_bursts};
 use crate::analysis::crackling::{
-    BurstRecord, CracklingStats, StatsParams, StatsSummary, crackling_stats,
+    BurstRecord, CracklingStats, FragmentSize, StatsParams, StatsSummary, crackling_stats,
 };
 use crate::analysis::curve::{CurveReading, read_curve};
 use crate::analysis::fragments::{Band, Fragments, damage_band, fragments};
@@ -268,7 +268,14 @@ pub fn analyze(
         .find(|p| p.stress_pa >= 2.0 / 3.0 * reading.peak_stress_pa)
         .map_or(u64::MAX, |p| p.step);
     let records: Vec<BurstRecord> = bursts.iter().map(BurstRecord::from).collect();
-    let masses: Vec<f64> = frags.list.iter().map(|f| f.mass_kg).collect();
+    let masses: Vec<FragmentSize> = frags
+        .list
+        .iter()
+        .map(|f| FragmentSize {
+            mass_kg: f.mass_kg,
+            particles: f.particles,
+        })
+        .collect();
     let stats = crackling_stats(
         &records,
         &masses,
@@ -366,6 +373,7 @@ pub fn stats_params(config: &Config, beams: usize, diameter_m: f64) -> StatsPara
         moving_average: config.bursts.moving_average,
         beams,
         diameter_m,
+        powder_grains: config.bursts.powder_grains,
     }
 }
 

@@ -652,11 +652,16 @@ pub fn read_bursts(path: &Path) -> Result<Vec<crate::analysis::crackling::BurstR
 }
 
 /// Reads the masses of `fragments.csv` (kg, in the file's order).
-pub fn read_fragment_masses(path: &Path) -> Result<Vec<f64>> {
+pub fn read_fragment_masses(path: &Path) -> Result<Vec<crate::analysis::crackling::FragmentSize>> {
     let rows = read_table(path, FRAGMENTS_HEADER)?;
     rows.iter()
         .enumerate()
-        .map(|(i, r)| field::<f64>(path, FRAGMENTS_HEADER, r, i + 2, "mass_kg"))
+        .map(|(i, r)| {
+            Ok(crate::analysis::crackling::FragmentSize {
+                mass_kg: field::<f64>(path, FRAGMENTS_HEADER, r, i + 2, "mass_kg")?,
+                particles: field::<usize>(path, FRAGMENTS_HEADER, r, i + 2, "particles")?,
+            })
+        })
         .collect()
 }
 
@@ -688,7 +693,7 @@ pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
     Ok(crate::ensemble::SampleData {
         seed: number("seed")? as u64,
         bursts: read_bursts(&dir.join("bursts.csv"))?,
-        fragment_masses: read_fragment_masses(&dir.join("fragments.csv"))?,
+        fragments: read_fragment_masses(&dir.join("fragments.csv"))?,
         beams: number("beams")? as usize,
         diameter_m: number("diameter_m")?,
         peak_strain: number("peak_strain")?,

@@ -75,6 +75,7 @@ impl Band {
 
     fn text(&self) -> String {
         match (self.0.is_finite(), self.1.is_finite()) {
+            (true, true) if self.0 < 0.0 => format!("[{}, {}]", self.0, self.1),
             (true, true) => format!("{}–{}", self.0, self.1),
             (true, false) => format!("≥ {}", self.0),
             (false, true) => format!("≤ {}", self.1),

@@ -55,6 +55,7 @@ fn a_known_catalogue_gives_its_exponents() {
         moving_average: 50,
         beams: 100_000,
         diameter_m: D0,
+        powder_grains: 4,
     };
     let s = crackling_stats(&bursts, &[], &params);
     let pure = s.all_pure.unwrap();

@@ -15,7 +15,9 @@
 //!   logarithmic bins of Δ (bursts with `T = 0`, a single step, are left out of ν_T).
 //! - The moving average of Δ over 50 bursts.
 //! - Fragment masses: `p(m) ∝ m^{−τ} exp(−(m/m*)^μ)` fitted (continuous) on the intermediate
-//!   range, all fragments but the two residues, and `m*/m0` with `m0` the sample's mass.
+//!   range — all fragments but the two residues and the powder (fragments of at most
+//!   `powder_grains` grains: the paper's powder is "a single particle or a few particles up to
+//!   3–4", whose masses are the grains' own) — and `m*/m0` with `m0` the sample's mass.
 
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -54,6 +56,30 @@ pub struct StatsParams {
     pub beams: usize,
     /// Sample diameter `D0`, m.
     pub diameter_m: f64,
+    /// Fragments of at most this many grains are powder, left out of the fragment-mass fit
+    /// with the two residues. Default 4.
+    pub powder_grains: usize,
+}
+
+/// A fragment as the mass fit sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FragmentSize {
+    /// Mass, kg.
+    pub mass_kg: f64,
+    /// Grains in it.
+    pub particles: usize,
+}
+
+/// The intermediate range of the fragments (by decreasing mass, as in fragments.csv): all
+/// but the two residues and the powder (fragments of at most `powder_grains` grains, whose
+/// masses are those of the sedimented grains), as fractions of `total` when given.
+pub fn intermediate_masses(fragments: &[FragmentSize], powder_grains: usize) -> Vec<f64> {
+    fragments
+        .iter()
+        .skip(2)
+        .filter(|f| f.particles > powder_grains)
+        .map(|f| f.mass_kg)
+        .collect()
 }
 
 /// One window (of bursts or of strain) and its statistics.
@@ -301,11 +327,11 @@ pub fn correlation_radii(d0: f64) -> Vec<f64> {
         .collect()
 }
 
-/// The statistics of `bursts` (in time order) and of the fragment masses `fragment_masses`
-/// (kg, by decreasing mass).
+/// The statistics of `bursts` (in time order) and of the fragments `fragments` (by
+/// decreasing mass).
 pub fn crackling_stats(
     bursts: &[BurstRecord],
-    fragment_masses: &[f64],
+    fragments: &[FragmentSize],
     p: &StatsParams,
 ) -> CracklingStats {
     let sizes: Vec<f64> = bursts.iter().map(|b| b.size as f64).collect();
@@ -369,8 +395,8 @@ pub fn crackling_stats(
             }
         })
         .collect();
-    let total: f64 = fragment_masses.iter().sum();
-    let intermediate: Vec<f64> = fragment_masses.iter().skip(2).cloned().collect();
+    let total: f64 = fragments.iter().map(|f| f.mass_kg).sum();
+    let intermediate = intermediate_masses(fragments, p.powder_grains);
     let fragments = fit_fragment_masses(&intermediate);
     let m_star_fraction = fragments.map_or(f64::NAN, |f| f.cutoff / total);
     let correlation_radii = correlation_radii(p.diameter_m);

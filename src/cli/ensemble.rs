@@ -428,7 +428,12 @@ pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
         .iter()
         .map(|d| read_sample_data(d))
         .collect::<Result<Vec<_>, _>>()?;
-    let agg = aggregate(&samples, config.bursts.window, args.ratio_bin)?;
+    let agg = aggregate(
+        &samples,
+        config.bursts.window,
+        args.ratio_bin,
+        config.bursts.powder_grains,
+    )?;
     write_json(&args.dir.join("aggregate.json"), &agg)?;
     write_atomic(
         &args.dir.join("aggregate_windows.csv"),

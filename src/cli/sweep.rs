@@ -89,6 +89,14 @@ fn parse_set(s: &str) -> Result<(String, Vec<String>)> {
         ))
     };
     let (key, values) = s.split_once('=').ok_or_else(bad)?;
+    if matches!(key.trim(), "seed" | "threads" | "preset") {
+        return Err(crackle::Error::Setup(format!(
+            "--set {s}: `{}` is not swept (seeds come from --samples and --first-seed, the \
+             preset from --preset; threads do not change results)",
+            key.trim()
+        ))
+        .into());
+    }
     let values: Vec<String> = values
         .split(',')
         .map(|v| v.trim().to_string())
@@ -291,6 +299,7 @@ mod tests {
         assert_eq!(p[4].1.compression.local_damping, 0.3);
         assert_eq!(p[5].1.compression.local_damping, 0.7);
         assert!(parse_set("nokey").is_err());
+        assert!(parse_set("seed=1,2").is_err());
         assert!(points(&base, &[parse_set("compression.local_damping=2").unwrap()]).is_err());
         assert!(points(&base, &[parse_set("compression.no_such_key=1").unwrap()]).is_err());
     }

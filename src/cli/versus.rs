@@ -76,8 +76,11 @@ fn rows_of(
         .iter()
         .map(|d| read_sample_data(d))
         .collect::<Result<Vec<_>, _>>()?;
-    let window = config.map_or(200, |c| c.bursts.window);
-    let agg = aggregate(&samples, window, ratio_bin)?;
+    let b = config.map_or_else(
+        || crackle::config::BurstConfig::default(),
+        |c| c.bursts.clone(),
+    );
+    let agg = aggregate(&samples, b.window, ratio_bin, b.powder_grains)?;
     let rows = table(&samples, &agg);
     Ok((samples, rows))
 }
