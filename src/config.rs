@@ -216,6 +216,10 @@ pub struct MaterialConfig {
     pub density_kg_m3: f64,
     /// Coulomb friction coefficient `μ` between unbonded grains. Default 1.
     pub friction: f64,
+    /// Rolling friction `μ_r` between unbonded grains in contact: their relative rolling is
+    /// resisted by a moment of at most `μ_r R_eff F_n` (a common stand-in for the angularity
+    /// of real grains; the paper's spheres have none). Dimensionless, [0, 1]; default 0.
+    pub rolling_friction: f64,
 }
 
 impl Default for MaterialConfig {
@@ -227,6 +231,7 @@ impl Default for MaterialConfig {
             particle_poisson: 0.2,
             density_kg_m3: 3000.0,
             friction: 1.0,
+            rolling_friction: 0.0,
         }
     }
 }
@@ -315,6 +320,10 @@ pub struct CompressionConfig {
     /// The viscous law's `γ` as a fraction of `m_red/Δt` (`m_red` the pair's reduced mass):
     /// `F_t = −tangential_viscosity · (m_red/Δt) · v_t`. Dimensionless, (0, 1]; default 0.1.
     pub tangential_viscosity: f64,
+    /// The rolling resistance's `γ_r` (see `material.rolling_friction`) as a fraction of
+    /// `I_red/Δt`: the moment is `−rolling_viscosity · (I_red/Δt) · ω_roll` up to its cap.
+    /// Dimensionless, (0, 1]; default 0.1.
+    pub rolling_viscosity: f64,
     /// Tangential (Cundall–Strack) stiffness as a fraction of the Hertz tangent stiffness
     /// `1.5 k_p √ξ`, dimensionless. Default 2/7.
     pub tangential_ratio: f64,
@@ -363,6 +372,7 @@ impl Default for CompressionConfig {
             contact_damping_dt: 2.0,
             tangential_law: TangentialLaw::Spring,
             tangential_viscosity: 0.1,
+            rolling_viscosity: 0.1,
             tangential_ratio: 2.0 / 7.0,
             skin_rmin: 2.0,
             stop_stress_fraction: 0.02,
@@ -772,6 +782,15 @@ impl Config {
                 "0 (no threshold disorder) or [0.5, 100]",
             )?;
         }
+        range(
+            "material.rolling_friction",
+            m.rolling_friction,
+            0.0,
+            true,
+            1.0,
+            true,
+            "[0, 1]",
+        )?;
         let c = &self.compression;
         range(
             "compression.strain_per_step",
@@ -835,6 +854,15 @@ impl Config {
             1.0,
             false,
             "[0, 1)",
+        )?;
+        range(
+            "compression.rolling_viscosity",
+            c.rolling_viscosity,
+            0.0,
+            false,
+            1.0,
+            true,
+            "(0, 1]",
         )?;
         range(
             "compression.tangential_viscosity",

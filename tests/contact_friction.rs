@@ -29,6 +29,8 @@ fn dragged(friction: f64) -> Vec<Sample> {
             tangential_ratio: 2.0 / 7.0,
             tangential_law: crackle::contacts::TangentialLaw::Spring,
             tangential_viscosity: 0.1,
+            rolling_friction: 0.0,
+            rolling_viscosity: 0.1,
         }),
         ..EngineParams::default()
     };

@@ -32,6 +32,8 @@ fn impact(v0: f64, a: f64) -> (f64, f64, f64) {
             tangential_ratio: 2.0 / 7.0,
             tangential_law: crackle::contacts::TangentialLaw::Spring,
             tangential_viscosity: 0.1,
+            rolling_friction: 0.0,
+            rolling_viscosity: 0.1,
         }),
         ..EngineParams::default()
     };

@@ -264,6 +264,8 @@ impl Compression {
             tangential_ratio: c.tangential_ratio,
             tangential_law: c.tangential_law,
             tangential_viscosity: c.tangential_viscosity,
+            rolling_friction: m.rolling_friction,
+            rolling_viscosity: c.rolling_viscosity,
         };
         let b = &config.bonds;
         let params = EngineParams {

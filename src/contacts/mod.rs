@@ -50,6 +50,11 @@ pub struct ContactParams {
     pub tangential_law: TangentialLaw,
     /// `γ` of the viscous law as a fraction of `m_red/Δt`.
     pub tangential_viscosity: f64,
+    /// Rolling friction `μ_r`: the relative rolling of two grains in contact is resisted by
+    /// a moment `−γ_r ω_roll` capped at `μ_r R_eff F_n`; 0 for none.
+    pub rolling_friction: f64,
+    /// `γ_r` as a fraction of `I_red/Δt`.
+    pub rolling_viscosity: f64,
 }
 
 /// The viscous Coulomb force of a contact: `−γ v_t` capped at `μ F_n`. Returns the force on

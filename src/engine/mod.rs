@@ -677,6 +677,7 @@ impl Engine {
         history_out.resize(pairs, zero);
         let radius = &self.bodies.radius;
         let mass = &self.bodies.mass;
+        let inertia = &self.bodies.inertia;
         let dt = self.dt;
         let cl = &self.contact_list;
         let contact = |&(i, j): &(u32, u32), &history: &Vector3<f64>| -> ContactResult {
@@ -692,8 +693,20 @@ impl Engine {
             let xi_dot = -(vel[i] - vel[j]).dot(&n);
             let k = hertz_stiffness(cp.youngs, cp.poisson, radius[i], radius[j]);
             let f_n = hertz_normal(k, cp.damping, xi, xi_dot);
+            // Rolling resistance on the rolling part of the relative spin (the twist about the
+            // normal is left free), capped at `μ_r R_eff F_n`.
+            let rolling = if cp.rolling_friction > 0.0 {
+                let w_rel = w[i] - w[j];
+                let w_roll = w_rel - n * n.dot(&w_rel);
+                let i_red = inertia[i] * inertia[j] / (inertia[i] + inertia[j]);
+                let r_eff = radius[i] * radius[j] / (radius[i] + radius[j]);
+                let gamma = cp.rolling_viscosity * i_red / dt;
+                viscous_friction(&w_roll, gamma, cp.rolling_friction * r_eff, f_n)
+            } else {
+                zero
+            };
             if cp.friction <= 0.0 {
-                return (n * f_n, zero, zero, zero);
+                return (n * f_n, rolling, -rolling, zero);
             }
             // Velocities of the two grains' material at the contact point.
             let v_rel =
@@ -711,8 +724,8 @@ impl Engine {
                     viscous_friction(&v_t, gamma, cp.friction, f_n)
                 }
             };
-            let m_i = (-n * radius[i]).cross(&f_t);
-            let m_j = (n * radius[j]).cross(&(-f_t));
+            let m_i = (-n * radius[i]).cross(&f_t) + rolling;
+            let m_j = (n * radius[j]).cross(&(-f_t)) - rolling;
             (n * f_n + f_t, m_i, m_j, h)
         };
         force
