@@ -117,3 +117,56 @@ fn viscous_friction_is_capped_viscosity() {
         Vector3::zeros()
     );
 }
+
+/// Rolling resistance (`material.rolling_friction = μ_r`): two grains pressed together with a
+/// fixed overlap, one spinning at a prescribed rate with friction off. A slow roll about an
+/// axis ⊥ the normal meets the viscous moment `−γ_r ω` (`γ_r = c I_red/Δt`), a fast one the
+/// cap `μ_r R_eff F_n` against it, the other grain the opposite moment; a twist about the
+/// normal meets none.
+#[test]
+fn rolling_resistance_is_capped_and_ignores_twist() {
+    let xi0 = 1e-3 * R;
+    let pos = [Vector3::zeros(), Vector3::new(2.0 * R - xi0, 0.0, 0.0)];
+    let rad = [R, R];
+    let (mu_r, c) = (0.1, 0.1);
+    let moments = |w: Vector3<f64>| {
+        let params = EngineParams {
+            contacts: Some(ContactParams {
+                youngs: 3e9,
+                poisson: 0.2,
+                damping: 0.0,
+                skin: 0.5 * R,
+                friction: 0.0,
+                tangential_ratio: 2.0 / 7.0,
+                tangential_law: crackle::contacts::TangentialLaw::Spring,
+                tangential_viscosity: 0.1,
+                rolling_friction: mu_r,
+                rolling_viscosity: c,
+            }),
+            ..EngineParams::default()
+        };
+        let net = BeamNetwork::from_edges(&pos, &rad, &[], 6e9, 0.2);
+        let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);
+        e.bodies.fixed = vec![true, true];
+        e.set_dt(1e-9);
+        e.set_angular_velocity(1, w);
+        e.step();
+        (e.moment[0], e.moment[1], e.force[1].x, e.bodies.inertia[1], e.dt)
+    };
+    let i_red = |i: f64| 0.5 * i;
+    let r_eff = 0.5 * R;
+    // Slow: below the cap.
+    let (m0, m1, f_n, inertia, dt) = moments(Vector3::new(0.0, 0.0, 1.0));
+    let gamma = c * i_red(inertia) / dt;
+    assert!(gamma * 1.0 < mu_r * r_eff * f_n, "the slow case must be under the cap");
+    assert!((m1.z / (-gamma) - 1.0).abs() < 1e-9, "{m1:?} vs {}", -gamma);
+    assert!(m1.x.abs() < 1e-12 * m1.z.abs() && m1.y.abs() < 1e-12 * m1.z.abs());
+    assert_eq!(m0, -m1);
+    // Fast: at the cap.
+    let (_, m1, f_n, _, _) = moments(Vector3::new(0.0, 1e6, 0.0));
+    let cap = mu_r * r_eff * f_n;
+    assert!((m1.y / (-cap) - 1.0).abs() < 1e-9, "{m1:?} vs {}", -cap);
+    // A twist about the normal: no moment.
+    let (m0, m1, _, _, _) = moments(Vector3::new(5.0, 0.0, 0.0));
+    assert_eq!((m0.norm(), m1.norm()), (0.0, 0.0));
+}
