@@ -247,8 +247,8 @@ pub struct BondsConfig {
     /// its hull (edges up to the sample's height) that tie its skin together across cracks.
     /// Default 0.
     pub max_length_ratio: f64,
-    /// Which beams the breaking criterion applies to: `elongated`, `bending_always` or
-    /// `any_strain` (see [`BreakingScope`]). Default `elongated`.
+    /// Which beams the breaking criterion applies to: `elongated`, `bending_always`,
+    /// `any_strain` or `signed` (see [`BreakingScope`]). Default `elongated`.
     pub breaking: BreakingScope,
     /// Strain threshold `ε_th` of the criterion, dimensionless. Default 0.003 (the paper's).
     pub strain_threshold: f64,

@@ -413,13 +413,18 @@ pub fn predicted_first_break_with(
             BreakingScope::BendingAlways => a.max(0.0),
             _ => a,
         };
-        let qa = (stretch / th.strain).powi(2);
+        let mut qa = (stretch / th.strain).powi(2);
+        if th.scope == BreakingScope::Signed && stretch < 0.0 {
+            qa = -qa;
+        }
         let qc = bend / sol.strain / th.angle;
-        if qa <= 0.0 && qc <= 0.0 {
+        let disc = qc * qc + 4.0 * qa;
+        if qc <= 0.0 && qa <= 0.0 || disc < 0.0 {
+            // Never reaches 1 (a compressed beam strengthened faster than it bends).
             continue;
         }
         // Smallest positive root of qa s² + qc s − 1 = 0 (stable form).
-        let s = 2.0 / (qc + (qc * qc + 4.0 * qa).sqrt());
+        let s = 2.0 / (qc + disc.sqrt());
         if best.is_none_or(|(bs, _)| s < bs) {
             best = Some((s, b));
         }

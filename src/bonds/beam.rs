@@ -178,6 +178,11 @@ pub enum BreakingScope {
     /// Both terms for every beam, `(ε/ε_th)²` in compression too: a beam crushed by `ε_th`
     /// breaks (the criterion as written, with no sign restriction).
     AnyStrain,
+    /// Both terms for every beam, the stretch term signed, `sign(ε)(ε/ε_th)²`: compression
+    /// strengthens a beam against bending, as friction strengthens a cemented contact in shear
+    /// (the Mohr–Coulomb bonds of PFC and Yade); a beam compressed by `ε_th` breaks at
+    /// `2 Θ_th`.
+    Signed,
 }
 
 impl BreakingScope {
@@ -187,6 +192,7 @@ impl BreakingScope {
             BreakingScope::Elongated => "elongated",
             BreakingScope::BendingAlways => "bending_always",
             BreakingScope::AnyStrain => "any_strain",
+            BreakingScope::Signed => "signed",
         }
     }
 }
@@ -224,6 +230,11 @@ impl BreakThresholds {
             _ => strain,
         };
         let stretch = (stretch_strain / self.strain).powi(2);
+        let stretch = if self.scope == BreakingScope::Signed && strain < 0.0 {
+            -stretch
+        } else {
+            stretch
+        };
         let bend = theta / self.angle;
         let dominant = if stretch >= bend {
             Dominant::Stretching
