@@ -295,10 +295,11 @@ fn breaking_criterion_thresholds() {
     assert!(v < 1.0, "{v}");
 }
 
-/// The three scopes of the criterion on a beam compressed by `|ε| = ε_th/2` and bent at end
+/// The scopes of the criterion on a beam compressed by `|ε| = ε_th/2` and bent at end
 /// a by `Θ`: `elongated` never breaks it; `bending_always` counts the bending term alone
 /// (breaks just above `Θ_th`); `any_strain` counts `(ε/ε_th)² = 1/4` too (breaks just above
-/// `3/4 Θ_th`). Stretched beams are judged alike by all three.
+/// `3/4 Θ_th`); `signed` takes it off (just above `5/4 Θ_th`). Stretched beams are judged
+/// alike by all four.
 #[test]
 fn breaking_scopes_for_compressed_and_stretched_beams() {
     let s = setup();
@@ -339,12 +340,16 @@ fn breaking_scopes_for_compressed_and_stretched_beams() {
     assert!(vv > 1.0 && dom == Dominant::Stretching, "{vv}");
     let vb = value(BreakingScope::BendingAlways, state(-eps_th * 1.001, 0.0)).unwrap();
     assert!(vb < 1e-6, "{vb}");
+    // `signed`: compression by ε_th/2 takes 1/4 off the criterion, so Θ must reach 5/4 Θ_th.
+    assert!(v(BreakingScope::Signed, 1.25 * theta_th * 1.001) > 1.0);
+    assert!(v(BreakingScope::Signed, 1.25 * theta_th * 0.999) < 1.0);
     // Stretched: the same value for every scope.
     let d = state(0.6 * eps_th, 0.4 * theta_th);
     let e = value(BreakingScope::Elongated, d).unwrap();
     assert!((e - (0.36 + 0.4)).abs() < 1e-3, "{e}");
     assert_eq!(value(BreakingScope::BendingAlways, d).unwrap(), e);
     assert_eq!(value(BreakingScope::AnyStrain, d).unwrap(), e);
+    assert_eq!(value(BreakingScope::Signed, d).unwrap(), e);
 }
 
 /// Weibull threshold factors of unit scale: the same draws for the same seed, other draws

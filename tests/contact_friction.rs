@@ -151,14 +151,23 @@ fn rolling_resistance_is_capped_and_ignores_twist() {
         e.set_dt(1e-9);
         e.set_angular_velocity(1, w);
         e.step();
-        (e.moment[0], e.moment[1], e.force[1].x, e.bodies.inertia[1], e.dt)
+        (
+            e.moment[0],
+            e.moment[1],
+            e.force[1].x,
+            e.bodies.inertia[1],
+            e.dt,
+        )
     };
     let i_red = |i: f64| 0.5 * i;
     let r_eff = 0.5 * R;
     // Slow: below the cap.
     let (m0, m1, f_n, inertia, dt) = moments(Vector3::new(0.0, 0.0, 1.0));
     let gamma = c * i_red(inertia) / dt;
-    assert!(gamma * 1.0 < mu_r * r_eff * f_n, "the slow case must be under the cap");
+    assert!(
+        gamma * 1.0 < mu_r * r_eff * f_n,
+        "the slow case must be under the cap"
+    );
     assert!((m1.z / (-gamma) - 1.0).abs() < 1e-9, "{m1:?} vs {}", -gamma);
     assert!(m1.x.abs() < 1e-12 * m1.z.abs() && m1.y.abs() < 1e-12 * m1.z.abs());
     assert_eq!(m0, -m1);

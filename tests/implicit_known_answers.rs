@@ -127,6 +127,26 @@ fn compressed_inclined_beam_break_by_scope() {
         (criterion - 1.0).abs() < 1e-9,
         "any_strain criterion {criterion}"
     );
+    // `signed`: `−(δ sin α / (l ε_th))² + δ cos α / (l Θ_th)` peaks at
+    // `(ε_th cos α / (2 Θ_th sin α))²` = 0.0055 below 1 at 30°: the compression outgrows the
+    // bending and the beam never breaks. At 1° the peak is ≈ 18.5 and it breaks at the
+    // smaller root.
+    let t = th(BreakingScope::Signed);
+    assert!(predicted_first_break(&net, &pos, &sol, &t).is_none());
+    let flat = 1f64.to_radians();
+    let (net, pos, roles) = chain(1, l, Vector3::new(flat.cos(), 0.0, flat.sin()));
+    let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    let (s_signed, _) = predicted_first_break(&net, &pos, &sol, &t).unwrap();
+    let delta = s_signed * h;
+    let criterion =
+        -(delta * flat.sin() / (l * t.strain)).powi(2) + delta * flat.cos() / (l * t.angle);
+    assert!(
+        (criterion - 1.0).abs() < 1e-9,
+        "signed criterion {criterion}"
+    );
+    let t = th(BreakingScope::BendingAlways);
+    let (s_bending, _) = predicted_first_break(&net, &pos, &sol, &t).unwrap();
+    assert!(s_signed > s_bending, "compression must delay the break");
 }
 
 #[test]
