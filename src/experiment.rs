@@ -103,26 +103,9 @@ pub struct Summary {
     pub bursts_before_two_thirds_peak: f64,
     /// See `bursts_before_two_thirds_peak`.
     pub breaks_before_two_thirds_peak: f64,
-    /// Angle of the damage band to the load axis, degrees (NaN if no band).
-    pub band_angle_deg: f64,
-    /// Width of the damage band in mean grain diameters (NaN if no band).
-    pub band_width_diameters: f64,
-    /// Unit normal of the band's plane (`n_z ≥ 0`; NaN if no band).
-    pub band_normal: [f64; 3],
-    /// A point of the band's mid-plane at the grains' initial positions, m (NaN if no band).
-    pub band_centre: [f64; 3],
-    /// Gap between the two residues across the band's plane, in mean grain diameters
-    /// (negative where they interlock; NaN if no band).
-    pub band_gap_diameters: f64,
-    /// Mass fraction of the two residues on the wrong side of the band's mid-plane (0: a
-    /// plane separates them cleanly; NaN if no band).
-    pub band_misplaced_fraction: f64,
-    /// Fraction of the broken beams whose midpoints (at the grains' initial positions) lie
-    /// inside the band's slab (NaN if no band).
-    pub band_localization: f64,
-    /// Fraction of the sample's mass inside the band's slab: what `band_localization` would
-    /// be for damage spread uniformly (NaN if no band).
-    pub band_slab_mass_fraction: f64,
+    /// The damage band (flattened into the top level).
+    #[serde(flatten)]
+    pub band: BandSummary,
     /// Fragments (single grains included).
     pub fragments: usize,
     /// Single grains with no intact beam.
@@ -159,6 +142,87 @@ impl Summary {
             self.largest_burst,
             self.fragments
         )
+    }
+}
+
+/// The damage band's keys of `summary.json` (meanings in docs/outputs.md): the plane between
+/// the two residues (see [`damage_band`]) and how much of the damage lies in its slab.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct BandSummary {
+    /// Angle of the band's plane to the load axis, degrees (NaN if no band).
+    pub band_angle_deg: f64,
+    /// Width of the damage band in mean grain diameters (NaN if no band).
+    pub band_width_diameters: f64,
+    /// Unit normal of the band's plane (`n_z ≥ 0`; NaN if no band).
+    pub band_normal: [f64; 3],
+    /// A point of the band's mid-plane at the grains' initial positions, m (NaN if no band).
+    pub band_centre: [f64; 3],
+    /// Gap between the two residues across the band's plane, in mean grain diameters
+    /// (negative where they interlock; NaN if no band).
+    pub band_gap_diameters: f64,
+    /// Mass fraction of the two residues on the wrong side of the band's mid-plane (0: a
+    /// plane separates them cleanly; NaN if no band).
+    pub band_misplaced_fraction: f64,
+    /// Fraction of the broken beams whose midpoints (at the grains' initial positions) lie
+    /// inside the band's slab (NaN if no band).
+    pub band_localization: f64,
+    /// Fraction of the sample's mass inside the band's slab: what `band_localization` would
+    /// be for damage spread uniformly (NaN if no band).
+    pub band_slab_mass_fraction: f64,
+}
+
+impl BandSummary {
+    /// The keys of `band` for grains at initial positions `pos` with masses `mass`, whose
+    /// broken beams joined the grains `broken` (pairs of indices).
+    pub fn of(
+        band: Option<&Band>,
+        pos: &[nalgebra::Vector3<f64>],
+        mass: &[f64],
+        broken: &[(usize, usize)],
+    ) -> BandSummary {
+        let nan = f64::NAN;
+        let Some(b) = band else {
+            return BandSummary {
+                band_angle_deg: nan,
+                band_width_diameters: nan,
+                band_normal: [nan; 3],
+                band_centre: [nan; 3],
+                band_gap_diameters: nan,
+                band_misplaced_fraction: nan,
+                band_localization: nan,
+                band_slab_mass_fraction: nan,
+            };
+        };
+        let (localization, slab) = if b.width_m > 0.0 {
+            let inside = broken
+                .iter()
+                .filter(|&&(i, j)| b.contains(&((pos[i] + pos[j]) * 0.5)))
+                .count();
+            let slab: f64 = (0..pos.len())
+                .filter(|&i| b.contains(&pos[i]))
+                .map(|i| mass[i])
+                .sum();
+            (
+                if broken.is_empty() {
+                    nan
+                } else {
+                    inside as f64 / broken.len() as f64
+                },
+                slab / mass.iter().sum::<f64>(),
+            )
+        } else {
+            (0.0, 0.0)
+        };
+        BandSummary {
+            band_angle_deg: b.angle_deg,
+            band_width_diameters: b.width_diameters,
+            band_normal: b.normal,
+            band_centre: b.centre,
+            band_gap_diameters: b.gap_diameters,
+            band_misplaced_fraction: b.misplaced_fraction,
+            band_localization: localization,
+            band_slab_mass_fraction: slab,
+        }
     }
 }
 
@@ -235,31 +299,20 @@ pub fn analyze(
             n as f64 / of as f64
         }
     };
-    let (band_localization, band_slab_mass_fraction) = match &band {
-        Some(b) if b.width_m > 0.0 => {
-            let p0 = &c.initial_positions;
-            let inside = record
-                .breaks
-                .iter()
-                .filter(|x| {
-                    let k = x.beam as usize;
-                    let (i, j) = (e.net.a[k] as usize, e.net.b[k] as usize);
-                    b.contains(&((p0[i] + p0[j]) * 0.5))
-                })
-                .count();
-            let mass = &e.bodies.mass;
-            let slab: f64 = (0..p0.len())
-                .filter(|&i| b.contains(&p0[i]))
-                .map(|i| mass[i])
-                .sum();
-            (
-                frac(inside, record.breaks.len()),
-                slab / mass.iter().sum::<f64>(),
-            )
-        }
-        Some(_) => (0.0, 0.0),
-        None => (f64::NAN, f64::NAN),
-    };
+    let broken_pairs: Vec<(usize, usize)> = record
+        .breaks
+        .iter()
+        .map(|x| {
+            let k = x.beam as usize;
+            (e.net.a[k] as usize, e.net.b[k] as usize)
+        })
+        .collect();
+    let band_summary = BandSummary::of(
+        band.as_ref(),
+        &c.initial_positions,
+        &e.bodies.mass,
+        &broken_pairs,
+    );
     let largest = bursts.iter().max_by_key(|b| (b.size, usize::MAX - b.id));
     // The first step at which σ reached 2/3 σ_c.
     let two_thirds_step = record
@@ -336,14 +389,7 @@ pub fn analyze(
                 .count(),
             record.breaks.len(),
         ),
-        band_angle_deg: band.map_or(f64::NAN, |b| b.angle_deg),
-        band_width_diameters: band.map_or(f64::NAN, |b| b.width_diameters),
-        band_normal: band.map_or([f64::NAN; 3], |b| b.normal),
-        band_centre: band.map_or([f64::NAN; 3], |b| b.centre),
-        band_gap_diameters: band.map_or(f64::NAN, |b| b.gap_diameters),
-        band_misplaced_fraction: band.map_or(f64::NAN, |b| b.misplaced_fraction),
-        band_localization,
-        band_slab_mass_fraction,
+        band: band_summary,
         fragments: frags.list.len(),
         single_grain_fragments: frags.list.iter().filter(|f| f.particles == 1).count(),
         largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),

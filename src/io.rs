@@ -422,6 +422,49 @@ pub fn grains_csv(
     s
 }
 
+/// What `grains.csv` holds: each grain's initial position (m), radius (m) and fragment id.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GrainTable {
+    /// Positions at the start of the loading, m.
+    pub positions: Vec<Vector3<f64>>,
+    /// Radii, m.
+    pub radii: Vec<f64>,
+    /// Fragment of each grain at the end (ids of fragments.csv).
+    pub fragment: Vec<usize>,
+}
+
+/// Reads `grains.csv`.
+pub fn read_grains(path: &Path) -> Result<GrainTable> {
+    let rows = read_table(path, GRAINS_HEADER)?;
+    let mut t = GrainTable {
+        positions: Vec::with_capacity(rows.len()),
+        radii: Vec::with_capacity(rows.len()),
+        fragment: Vec::with_capacity(rows.len()),
+    };
+    for (i, r) in rows.iter().enumerate() {
+        let f = |c: &str| field::<f64>(path, GRAINS_HEADER, r, i + 2, c);
+        t.positions.push(Vector3::new(f("x")?, f("y")?, f("z")?));
+        t.radii.push(f("radius")?);
+        t.fragment
+            .push(field::<usize>(path, GRAINS_HEADER, r, i + 2, "fragment")?);
+    }
+    Ok(t)
+}
+
+/// The grains `(grain_a, grain_b)` of every broken beam in `breaks.csv`.
+pub fn read_broken_pairs(path: &Path) -> Result<Vec<(usize, usize)>> {
+    let rows = read_table(path, BREAKS_HEADER)?;
+    rows.iter()
+        .enumerate()
+        .map(|(i, r)| {
+            Ok((
+                field::<usize>(path, BREAKS_HEADER, r, i + 2, "grain_a")?,
+                field::<usize>(path, BREAKS_HEADER, r, i + 2, "grain_b")?,
+            ))
+        })
+        .collect()
+}
+
 /// `fragments.csv`, by decreasing mass.
 pub fn fragments_csv(fragments: &crate::analysis::fragments::Fragments) -> String {
     let mut s = String::with_capacity(fragments.list.len() * 100);

@@ -284,12 +284,22 @@ pub fn damage_band(
         if all[k] > 0.0 { rest[k] / all[k] } else { 0.0 }
     };
     let centre_of = |k: usize| (first + k as i64) as f64 * bin + 0.5 * bin;
-    let k0 = ((0.0 / bin).floor() as i64 - first) as usize;
-    // Walk out from the middle while the rest holds half the mass or more; the edge is where
-    // the fraction crosses one half, interpolated between bin centres.
+    // The band's middle: the bin near the middle of the gap (within two diameters of it, or
+    // of the gap's half-width) where the rest holds the largest share of the mass.
+    let reach = 0.5 * gap.max(0.0) + 2.0 * mean_d;
+    let k_of = |x: f64| ((x / bin).floor() as i64 - first).clamp(0, bins as i64 - 1) as usize;
+    let k0 = (k_of(-reach)..=k_of(reach))
+        .max_by(|&a, &b| fraction(a).total_cmp(&fraction(b)).then(b.cmp(&a)))
+        .unwrap_or(k_of(0.0));
+    let peak = fraction(k0);
+    let half = 0.5 * peak;
+    // Walk out from there while the rest holds at least half its peak share; the edge is
+    // where the share crosses that half, interpolated between bin centres (for a clean band,
+    // where the rest is all the mass in the middle, where it crosses one half). No band where
+    // the rest holds less than a fifth of the mass anywhere between the residues.
     let edge = |dir: i64| -> f64 {
         let mut k = k0 as i64;
-        if fraction(k0) < 0.5 {
+        if peak < 0.2 {
             return 0.0;
         }
         loop {
@@ -298,8 +308,8 @@ pub fn damage_band(
                 return centre_of(k as usize) + dir as f64 * 0.5 * bin;
             }
             let (fk, fnext) = (fraction(k as usize), fraction(next as usize));
-            if fnext < 0.5 {
-                let t = (fk - 0.5) / (fk - fnext);
+            if fnext < half {
+                let t = (fk - half) / (fk - fnext);
                 return centre_of(k as usize) + dir as f64 * t * bin;
             }
             k = next;

@@ -15,6 +15,47 @@ use crackle::io::{read_bursts, read_fragment_masses, write_atomic, write_stats};
 
 use super::Common;
 
+/// The damage band of the reassembled sample `g` (grains of density `density`), whose
+/// fragments are `fragments` (by decreasing mass, as fragments.csv).
+fn band_of(
+    g: &crackle::io::GrainTable,
+    fragments: &[crackle::analysis::crackling::FragmentSize],
+    density: f64,
+    path: &std::path::Path,
+) -> Result<Option<crackle::analysis::fragments::Band>> {
+    use crackle::analysis::fragments::{Fragment, Fragments, damage_band};
+    if let Some(&bad) = g.fragment.iter().find(|&&f| f >= fragments.len()) {
+        return Err(crackle::Error::Format {
+            path: path.to_path_buf(),
+            message: format!(
+                "fragment {bad} is not in fragments.csv ({} fragments)",
+                fragments.len()
+            ),
+        }
+        .into());
+    }
+    let frags = Fragments {
+        list: fragments
+            .iter()
+            .enumerate()
+            .map(|(id, f)| Fragment {
+                id,
+                particles: f.particles,
+                mass_kg: f.mass_kg,
+                mass_fraction: 0.0,
+                centre: [0.0; 3],
+            })
+            .collect(),
+        of_grain: g.fragment.clone(),
+    };
+    let mass: Vec<f64> = g
+        .radii
+        .iter()
+        .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .collect();
+    Ok(damage_band(&frags, &g.positions, &mass, &g.radii))
+}
+
 /// The settings of the run in `args.dir`: its `config.toml`, with `--config`, `--threads`
 /// laid over it; `--preset` and `--seed` would change what the run was and are refused.
 fn run_config(args: &AnalyzeArgs) -> Result<crackle::Config> {
@@ -101,10 +142,27 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let params = crackle::experiment::stats_params(&config, beams, diameter);
     let stats = crackling_stats(&bursts, &masses, &params);
     write_stats(&args.dir, &bursts, &stats)?;
-    let fields = serde_json::to_value(stats.summary()).expect("statistics serialise");
-    if let (Some(map), serde_json::Value::Object(new)) = (summary.as_object_mut(), fields) {
-        for (k, v) in new {
-            map.insert(k, v);
+    let mut fields = vec![serde_json::to_value(stats.summary()).expect("statistics serialise")];
+    // The damage band from the reassembled sample, when the run wrote it.
+    let grains_path = args.dir.join("grains.csv");
+    if grains_path.exists() {
+        let g = crackle::io::read_grains(&grains_path)?;
+        let broken = crackle::io::read_broken_pairs(&args.dir.join("breaks.csv"))?;
+        let band = band_of(&g, &masses, config.material.density_kg_m3, &grains_path)?;
+        let mass: Vec<f64> = g
+            .radii
+            .iter()
+            .map(|r| config.material.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .collect();
+        let keys =
+            crackle::experiment::BandSummary::of(band.as_ref(), &g.positions, &mass, &broken);
+        fields.push(serde_json::to_value(keys).expect("band keys serialise"));
+    }
+    for value in fields {
+        if let (Some(map), serde_json::Value::Object(new)) = (summary.as_object_mut(), value) {
+            for (k, v) in new {
+                map.insert(k, v);
+            }
         }
     }
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");

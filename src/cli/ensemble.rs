@@ -359,7 +359,7 @@ fn run_sample(job: &Job, options: &SampleOptions) -> Result<String> {
         s.stats.xi_all,
         s.largest_fragment_mass_fraction,
         s.second_fragment_mass_fraction,
-        s.band_angle_deg
+        s.band.band_angle_deg
     ))
 }
 
