@@ -245,10 +245,13 @@ pub struct BondsConfig {
     /// every edge (the paper's "along the edges of tetrahedrons"). Dimensionless, 0 or
     /// [1, 100]. The Delaunay tetrahedralization of a cylinder of grains has long slivers on
     /// its hull (edges up to the sample's height) that tie its skin together across cracks.
-    /// Default 0.
+    /// Default 1.2: near neighbours only, the network with which the `paper` sample splits
+    /// along an inclined band when its failure is quasi-static (docs/model-choices.md).
     pub max_length_ratio: f64,
     /// Which beams the breaking criterion applies to: `elongated`, `bending_always`,
-    /// `any_strain` or `signed` (see [`BreakingScope`]). Default `elongated`.
+    /// `any_strain` or `signed` (see [`BreakingScope`]). Default `bending_always`: with
+    /// `elongated` no compressed beam ever breaks and the sample never fails
+    /// (docs/model-choices.md).
     pub breaking: BreakingScope,
     /// Strain threshold `ε_th` of the criterion, dimensionless. Default 0.003 (the paper's).
     pub strain_threshold: f64,
@@ -265,8 +268,8 @@ pub struct BondsConfig {
 impl Default for BondsConfig {
     fn default() -> Self {
         BondsConfig {
-            max_length_ratio: 0.0,
-            breaking: BreakingScope::Elongated,
+            max_length_ratio: 1.2,
+            breaking: BreakingScope::BendingAlways,
             strain_threshold: 0.003,
             bending_threshold_deg: 2.0,
             weibull_shape: 0.0,
@@ -278,7 +281,9 @@ impl Default for BondsConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CompressionConfig {
-    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `1.8e-7` (the paper's).
+    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `4.5e-8`: the paper's
+    /// `1.8e-7` per step at a time step four times the default one, the paper's rate in wave
+    /// transits as its `t_c = 25 Δt` ≈ the crossing of `D0/2` implies (docs/model-choices.md).
     pub strain_per_step: f64,
     /// Thickness of each clamped layer in units of `R_max`: grains whose centre lies within
     /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.
@@ -291,8 +296,7 @@ pub struct CompressionConfig {
     /// starting at `v0` with a shock. Dimensionless, default 1; 0 for a sudden start.
     pub ramp_transits: f64,
     /// Damping ratio `ζ` of the beam dashpots on the elongation rate and the relative angular
-    /// velocity of the two ends, dimensionless. Default 0 (see docs/reproduction.md: damped
-    /// networks harden instead of failing).
+    /// velocity of the two ends, dimensionless. Default 0.05 (docs/model-choices.md).
     pub beam_damping_ratio: f64,
     /// Whether those dashpots also act on the relative angular velocity of the ends (`true`)
     /// or on the elongation rate only (`false`, the paper's "added to the axial force").
@@ -361,11 +365,11 @@ pub struct CompressionConfig {
 impl Default for CompressionConfig {
     fn default() -> Self {
         CompressionConfig {
-            strain_per_step: 1.8e-7,
+            strain_per_step: 4.5e-8,
             layer_thickness_rmax: 2.0,
             dt_fraction: 0.1,
             ramp_transits: 1.0,
-            beam_damping_ratio: 0.0,
+            beam_damping_ratio: 0.05,
             beam_damping_rotation: true,
             beam_viscosity_dt: 0.0,
             local_damping: 0.0,

@@ -196,9 +196,7 @@ impl Table<'_> {
         quantity: &'static str,
         paper: &'static str,
         band: Option<(f64, f64)>,
-        value: f64,
-        se: f64,
-        samples: usize,
+        Estimate { value, se, samples }: Estimate,
     ) {
         let verdict = match band {
             _ if !value.is_finite() => Verdict::Unmeasured,
@@ -218,6 +216,13 @@ impl Table<'_> {
             verdict,
         });
     }
+}
+
+/// A value with its standard error and the samples behind it.
+struct Estimate {
+    value: f64,
+    se: f64,
+    samples: usize,
 }
 
 /// Whether sample `s` split as the paper's do: two residues of at least 15 % of the mass
@@ -325,9 +330,11 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         "ξ, all events (pooled)",
         "2.22",
         Some((2.0, 2.45)),
-        agg.xi_all_pooled,
-        agg.xi_all_pooled_se,
-        samples.len(),
+        Estimate {
+            value: agg.xi_all_pooled,
+            se: agg.xi_all_pooled_se,
+            samples: samples.len(),
+        },
     );
     let windows: Vec<_> = agg
         .windows
@@ -341,18 +348,22 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         "ξ of the first 200-burst window (pooled)",
         "≈ 4.3",
         Some((3.0, inf)),
-        first.map_or(f64::NAN, |w| w.xi_pooled),
-        first.map_or(f64::NAN, |w| w.xi_pooled_se),
-        first.map_or(0, |w| w.samples),
+        Estimate {
+            value: first.map_or(f64::NAN, |w| w.xi_pooled),
+            se: first.map_or(f64::NAN, |w| w.xi_pooled_se),
+            samples: first.map_or(0, |w| w.samples),
+        },
     );
     t.value(
         "xi_window_last",
         "ξ of the last window (pooled; held by half the samples or more)",
         "≈ 1.6",
         Some((-inf, 2.0)),
-        last.map_or(f64::NAN, |w| w.xi_pooled),
-        last.map_or(f64::NAN, |w| w.xi_pooled_se),
-        last.map_or(0, |w| w.samples),
+        Estimate {
+            value: last.map_or(f64::NAN, |w| w.xi_pooled),
+            se: last.map_or(f64::NAN, |w| w.xi_pooled_se),
+            samples: last.map_or(0, |w| w.samples),
+        },
     );
     let ratio: Vec<f64> = windows.iter().map(|w| w.strain_ratio.mean).collect();
     let xi: Vec<f64> = windows.iter().map(|w| w.xi_pooled).collect();
@@ -361,9 +372,11 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         "rank correlation of the windows' ξ with strain",
         "−1 (falls monotonically)",
         Some((-1.0, -0.5)),
-        rank_correlation(&ratio, &xi),
-        f64::NAN,
-        windows.len(),
+        Estimate {
+            value: rank_correlation(&ratio, &xi),
+            se: f64::NAN,
+            samples: windows.len(),
+        },
     );
     t.rows.push(Row {
         key: "windows",
@@ -382,18 +395,22 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         "ν_E (E ∝ Δ^ν_E), mean over samples",
         "1.15",
         Some((1.0, 1.3)),
-        nu.mean,
-        nu.se,
-        nu.n,
+        Estimate {
+            value: nu.mean,
+            se: nu.se,
+            samples: nu.n,
+        },
     );
     t.value(
         "tau_fragments",
         "τ of the fragment masses (pooled, intermediate range)",
         "2.1",
         Some((1.8, 2.4)),
-        agg.tau_fragments,
-        agg.tau_fragments_se,
-        samples.len(),
+        Estimate {
+            value: agg.tau_fragments,
+            se: agg.tau_fragments_se,
+            samples: samples.len(),
+        },
     );
     // D2 of the last (up to) four windows, averaged over their samples.
     let tail: Vec<f64> = windows
@@ -409,9 +426,11 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         "D2 of the last four windows",
         "2.55",
         Some((2.2, 2.9)),
-        d2.mean,
-        d2.se,
-        d2.n,
+        Estimate {
+            value: d2.mean,
+            se: d2.se,
+            samples: d2.n,
+        },
     );
     let dist: Vec<f64> = windows.iter().map(|w| w.mean_distance_d0.mean).collect();
     t.value(
@@ -419,18 +438,22 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         "⟨Δr⟩/D0 of the first window",
         "≈ 0.5",
         Some((0.3, 0.7)),
-        dist.first().copied().unwrap_or(f64::NAN),
-        windows.first().map_or(f64::NAN, |w| w.mean_distance_d0.se),
-        windows.first().map_or(0, |w| w.samples),
+        Estimate {
+            value: dist.first().copied().unwrap_or(f64::NAN),
+            se: windows.first().map_or(f64::NAN, |w| w.mean_distance_d0.se),
+            samples: windows.first().map_or(0, |w| w.samples),
+        },
     );
     t.value(
         "distance_trend",
         "rank correlation of the windows' ⟨Δr⟩/D0 with strain",
         "< 0 (sharp drop near the peak)",
         Some((-1.0, -0.5)),
-        rank_correlation(&ratio, &dist),
-        f64::NAN,
-        windows.len(),
+        Estimate {
+            value: rank_correlation(&ratio, &dist),
+            se: f64::NAN,
+            samples: windows.len(),
+        },
     );
     let waits: Vec<f64> = windows.iter().map(|w| w.mean_waiting_time_s.mean).collect();
     t.value(
@@ -438,9 +461,11 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         "rank correlation of the windows' ⟨t_w⟩ with strain",
         "−1 (decreases monotonically)",
         Some((-1.0, -0.5)),
-        rank_correlation(&ratio, &waits),
-        f64::NAN,
-        windows.len(),
+        Estimate {
+            value: rank_correlation(&ratio, &waits),
+            se: f64::NAN,
+            samples: windows.len(),
+        },
     );
     t.rows
 }

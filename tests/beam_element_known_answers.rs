@@ -258,7 +258,11 @@ fn forces_are_the_gradient_of_the_energy() {
 fn breaking_criterion_thresholds() {
     let s = setup();
     let axis = (s.rb - s.ra).normalize();
-    let t = BreakThresholds::default();
+    // The paper's sentence read literally: only elongated beams break.
+    let t = BreakThresholds {
+        scope: BreakingScope::Elongated,
+        ..BreakThresholds::default()
+    };
     let l0 = s.section.l0;
     let stretch = |eps: f64| {
         deformation(

@@ -154,7 +154,8 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
 }
 
 /// `crackle export` writes the bonded sample: a LAMMPS `bpm/sphere` data file whose header
-/// counts match its `Atoms` and `Bonds` sections (6–7.5 beams per grain), and a VTK file
+/// counts match its `Atoms` and `Bonds` sections (the run's network of near-neighbour beams,
+/// of a full Delaunay with 6–7.5 edges per grain), and a VTK file
 /// with as many points and lines; `--sample DIR` reuses a saved sample.
 #[test]
 fn export_writes_lammps_and_vtk() {
@@ -208,11 +209,30 @@ fn export_writes_lammps_and_vtk() {
         .count()
         - 1;
     assert_eq!(atoms, grains);
-    let per_grain = bonds as f64 / atoms as f64;
+    // The bonds are the run's network: the Delaunay edges between near neighbours
+    // (`bonds.max_length_ratio`), as the library builds them for the same packing; the full
+    // Delaunay has 6–7.5 edges per grain.
+    let packing = crackle::io::read_packing(&sample).unwrap();
+    let config = crackle::Preset::Small.config();
+    let net = crackle::bonds::network::BeamNetwork::for_packing(
+        &packing,
+        &config.material,
+        &config.bonds,
+    )
+    .unwrap();
+    assert_eq!(bonds, net.len());
+    let all = crackle::config::BondsConfig {
+        max_length_ratio: 0.0,
+        ..config.bonds.clone()
+    };
+    let full = crackle::bonds::network::BeamNetwork::for_packing(&packing, &config.material, &all)
+        .unwrap();
+    let per_grain = full.len() as f64 / atoms as f64;
     assert!(
         (6.0..=7.5).contains(&per_grain),
-        "{per_grain} beams per grain"
+        "{per_grain} Delaunay edges per grain"
     );
+    assert!(net.len() < full.len(), "{} {}", net.len(), full.len());
     let v = std::fs::read_to_string(&vtk).unwrap();
     assert!(v.contains(&format!("POINTS {atoms} double")));
     assert!(v.contains(&format!("LINES {bonds} {}", 3 * bonds)));
@@ -248,6 +268,7 @@ fn run_writes_the_documented_files() {
         ("breaks.csv", crackle::io::BREAKS_HEADER),
         ("bursts.csv", crackle::io::BURSTS_HEADER),
         ("fragments.csv", crackle::io::FRAGMENTS_HEADER),
+        ("grains.csv", crackle::io::GRAINS_HEADER),
     ];
     let docs =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/outputs.md")).unwrap();
@@ -294,6 +315,12 @@ fn run_writes_the_documented_files() {
             "largest_burst",
             "band_angle_deg",
             "band_width_diameters",
+            "band_normal",
+            "band_centre",
+            "band_gap_diameters",
+            "band_misplaced_fraction",
+            "band_localization",
+            "band_slab_mass_fraction",
             "fragments",
             "largest_fragment_mass_fraction",
             "second_fragment_mass_fraction",
@@ -344,6 +371,19 @@ fn run_writes_the_documented_files() {
         .map(|l| l.split(',').nth(1).unwrap().parse::<usize>().unwrap())
         .sum();
     assert_eq!(summary["particles"].as_u64().unwrap() as usize, particles);
+    // grains.csv: one row per grain, each in a fragment of fragments.csv; config.toml is the
+    // run's settings, read back equal to what the run resolved.
+    let grains = crackle::io::read_grains(&out.join("grains.csv")).unwrap();
+    assert_eq!(grains.positions.len(), particles);
+    let fragments = read("fragments.csv").lines().count() - 1;
+    assert!(grains.fragment.iter().all(|&f| f < fragments));
+    let config = crackle::io::read_config(&out.join("config.toml")).unwrap();
+    let resolved = crackle::Config::resolve(
+        Some(("run.toml", &std::fs::read_to_string(&cfg).unwrap())),
+        &Default::default(),
+    )
+    .unwrap();
+    assert_eq!(config, resolved);
     let rrd = std::fs::metadata(out.join("run.rrd")).unwrap();
     assert!(rrd.len() > 1000, "run.rrd has {} bytes", rrd.len());
     // `crackle analyze` recomputes the same statistics from the tables alone.

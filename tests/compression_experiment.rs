@@ -15,10 +15,15 @@ use std::sync::OnceLock;
 
 /// Narrow size distribution in a small cylinder (≈ 1 000 grains), loaded 2.8× faster than
 /// the paper (the top layer moves at ≈ 10⁻⁴ of the wave speed), up to a strain of 0.006.
+/// Beams on every Delaunay edge: the elastic curve is then the beam network's, a line; the
+/// default near-neighbour network (`bonds.max_length_ratio = 1.2`) leaves a larger share of
+/// the load to the Hertz contacts, which stiffen as they close (a line explains that curve
+/// only to 2.2 % of its range).
 pub fn tiny_config(threads: usize) -> Config {
     let text = "preset = \"small\"\n\
         [sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
         diameter_rmin = 40.0\nheight_rmin = 92.0\n\
+        [bonds]\nmax_length_ratio = 0.0\n\
         [compression]\nstrain_per_step = 5e-7\nmax_strain = 0.006\nrecord_every = 10\n";
     Config::resolve(
         Some(("tiny.toml", text)),

@@ -204,7 +204,8 @@ pub struct BreakThresholds {
     pub strain: f64,
     /// `Θ_th` in radians. Default 2°.
     pub angle: f64,
-    /// Which beams the terms apply to. Default [`BreakingScope::Elongated`].
+    /// Which beams the terms apply to. Default [`BreakingScope::BendingAlways`] (that of
+    /// `bonds.breaking`).
     pub scope: BreakingScope,
 }
 
@@ -213,7 +214,7 @@ impl Default for BreakThresholds {
         BreakThresholds {
             strain: 0.003,
             angle: 2f64.to_radians(),
-            scope: BreakingScope::Elongated,
+            scope: BreakingScope::BendingAlways,
         }
     }
 }

@@ -61,7 +61,8 @@ fn band_of(
 fn run_config(args: &AnalyzeArgs) -> Result<crackle::Config> {
     let path = args.dir.join(crackle::io::CONFIG_FILE);
     if !path.exists() {
-        if !args.quiet {
+        // A run of an older crackle (a directory with no run at all fails below).
+        if !args.quiet && args.dir.join("summary.json").exists() {
             eprintln!(
                 "analyze: {} has no {}: using the settings of the command line",
                 args.dir.display(),

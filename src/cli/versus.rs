@@ -76,10 +76,7 @@ fn rows_of(
         .iter()
         .map(|d| read_sample_data(d))
         .collect::<Result<Vec<_>, _>>()?;
-    let b = config.map_or_else(
-        || crackle::config::BurstConfig::default(),
-        |c| c.bursts.clone(),
-    );
+    let b = config.map_or_else(crackle::config::BurstConfig::default, |c| c.bursts.clone());
     let agg = aggregate(&samples, b.window, ratio_bin, b.powder_grains)?;
     let rows = table(&samples, &agg);
     Ok((samples, rows))
