@@ -59,6 +59,10 @@ impl Preset {
     }
 }
 
+/// The largest seed: 2⁶³ − 1, the largest integer TOML can hold, so that every run's
+/// `config.toml` reads back.
+pub const MAX_SEED: u64 = i64::MAX as u64;
+
 /// Cylinder diameter of the paper's samples, in units of `R_min`.
 pub const PAPER_DIAMETER_RMIN: f64 = 438.57;
 /// Cylinder height of the paper's samples, in units of `R_min`.
@@ -579,6 +583,13 @@ impl Config {
 
     /// Checks every value against its allowed range; the error names the parameter.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        if self.seed > MAX_SEED {
+            return Err(ConfigError::Invalid {
+                param: "seed".into(),
+                value: self.seed.to_string(),
+                allowed: format!("[0, {MAX_SEED}] (the largest integer a TOML file holds)"),
+            });
+        }
         let s = &self.sample;
         positive("sample.r_min_m", s.r_min_m)?;
         range(

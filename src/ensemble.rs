@@ -54,6 +54,24 @@ impl std::str::FromStr for Shard {
     }
 }
 
+/// Checks that the seeds `first_seed ..= first_seed + samples − 1` are all valid seeds
+/// (none past [`crate::config::MAX_SEED`], none wrapping round to 0).
+pub fn check_seeds(first_seed: u64, samples: usize) -> Result<(), crate::ConfigError> {
+    let last = first_seed.checked_add(samples.saturating_sub(1) as u64);
+    match last {
+        Some(last) if last <= crate::config::MAX_SEED => Ok(()),
+        _ => Err(crate::ConfigError::Invalid {
+            param: "--first-seed".into(),
+            value: first_seed.to_string(),
+            allowed: format!(
+                "at most {} for {samples} samples (the last seed must not pass {})",
+                crate::config::MAX_SEED.saturating_sub(samples.saturating_sub(1) as u64),
+                crate::config::MAX_SEED
+            ),
+        }),
+    }
+}
+
 /// The samples `(index, seed)` of an ensemble of `samples` from `first_seed`, in `shard`.
 pub fn members(samples: usize, first_seed: u64, shard: Option<Shard>) -> Vec<(usize, u64)> {
     (0..samples)

@@ -384,3 +384,39 @@ fn readers_never_panic_on_garbage() {
         }
     }
 }
+
+#[test]
+fn seeds_past_the_toml_range_and_a_misdirected_resume_are_refused() {
+    let dir = common::temp_dir("reliability-seeds");
+    // 2⁶³ is the first seed a run's config.toml could not hold.
+    let out = dir.join("run");
+    assert_exit_2(
+        crackle()
+            .args(["run", "--quiet", "--seed", "9223372036854775808", "--out"])
+            .arg(&out),
+        "`seed`",
+    );
+    assert!(!out.exists());
+    // The last seed of an ensemble must not wrap round to 0.
+    let ens = dir.join("ens");
+    assert_exit_2(
+        crackle()
+            .args(["ensemble", "--quiet", "--samples", "2"])
+            .args(["--first-seed", "18446744073709551615", "--out"])
+            .arg(&ens),
+        "--first-seed",
+    );
+    assert!(!ens.exists());
+    // `--resume D --out E` would write into D while the user looks in E.
+    std::fs::create_dir_all(&out).unwrap();
+    assert_exit_2(
+        crackle()
+            .args(["run", "--resume"])
+            .arg(&out)
+            .arg("--out")
+            .arg(dir.join("elsewhere")),
+        "drop --out",
+    );
+    assert!(!dir.join("elsewhere").exists());
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -234,6 +234,7 @@ pub fn run(args: EnsembleArgs) -> Result<()> {
         );
     }
     let first_seed = args.first_seed.unwrap_or(config.seed);
+    crackle::ensemble::check_seeds(first_seed, args.samples)?;
     claim_ensemble_dir(&args.out, first_seed, &config)?;
     let all = members(args.samples, first_seed, args.shard);
     let todo: Vec<Job> = all

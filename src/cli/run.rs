@@ -93,9 +93,10 @@ pub struct RunArgs {
     /// Compress the sample saved in DIR (by `crackle sample`) instead of making one.
     #[arg(long, value_name = "DIR")]
     sample: Option<PathBuf>,
-    /// Output directory (created if missing).
-    #[arg(long, value_name = "DIR", default_value = "out/run")]
-    out: PathBuf,
+    /// Output directory (created if missing). Default `out/run`; with `--resume`, the run's
+    /// own directory.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     #[command(flatten)]
     sinks: SinkArgs,
     /// Particle frames in the recording over a run to `compression.max_strain`.
@@ -115,11 +116,27 @@ pub struct RunArgs {
 
 pub fn run(args: RunArgs) -> Result<()> {
     if let Some(dir) = &args.resume {
+        // A resumed run continues in its own directory; another --out would be ignored.
+        if let Some(out) = args.out.as_ref().filter(|o| !same_dir(o, dir)) {
+            return Err(crackle::Error::Setup(format!(
+                "--resume {} continues the run in {} itself: drop --out {} (or copy the \
+                 directory first and resume the copy)",
+                dir.display(),
+                dir.display(),
+                out.display()
+            ))
+            .into());
+        }
         return resume(&args, dir);
     }
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out/run"));
+    let args = RunArgs {
+        out: Some(out.clone()),
+        ..args
+    };
     let config = args.common.resolve()?;
-    let existed = args.out.exists();
-    prepare_out_dir(&args.out)?;
+    let existed = out.exists();
+    prepare_out_dir(&out)?;
     let started = Instant::now();
     let mut reporter = Reporter::new(args.quiet);
     let packing = match &args.sample {
@@ -131,7 +148,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         Err(e) => {
             // Bad input leaves nothing behind: not even the directory made for it.
             if !existed {
-                let _ = std::fs::remove_dir(&args.out);
+                let _ = std::fs::remove_dir(&out);
             }
             return Err(e.into());
         }
@@ -143,12 +160,12 @@ pub fn run(args: RunArgs) -> Result<()> {
         label: "run".into(),
         checkpoints: true,
     };
-    let rec = args.sinks.open(&args.out, None)?;
+    let rec = args.sinks.open(&out, None)?;
     let (s, divergence) = compress(
         &config,
         &packing,
         compression,
-        &args.out,
+        &out,
         rec,
         &options,
         &mut reporter,
@@ -158,14 +175,14 @@ pub fn run(args: RunArgs) -> Result<()> {
             "run: {}; {:.1} s -> {}",
             s.line(),
             started.elapsed().as_secs_f64(),
-            args.out.display()
+            out.display()
         );
     }
     if let Some(d) = divergence {
         return Err(crackle::Error::Diverged(format!(
             "{d}; the tables up to step {} are in {}",
             d.step,
-            args.out.display()
+            out.display()
         ))
         .into());
     }
@@ -362,6 +379,14 @@ pub(super) fn compress(
         .into());
     }
     Ok((result.summary, c.divergence.clone()))
+}
+
+/// Whether `a` and `b` name the same directory (`b` exists; `a` need not).
+fn same_dir(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
 }
 
 /// `crackle run --resume DIR`: the run of DIR from its checkpoint, to the end.

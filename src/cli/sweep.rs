@@ -174,6 +174,7 @@ pub fn run(args: SweepArgs) -> Result<()> {
         return Err(crackle::Error::Setup(format!("--set {k}: the key is given twice")).into());
     }
     let first_seed = args.first_seed.unwrap_or(base.seed);
+    crackle::ensemble::check_seeds(first_seed, args.samples)?;
     let points = points(&base, &sets)?;
     let manifest = SweepFile {
         crackle_version: env!("CARGO_PKG_VERSION").into(),
