@@ -79,3 +79,20 @@ fn a_saved_packing_reads_back_bit_for_bit() {
     assert_eq!(&back, packing);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_footprint_estimate_errs_high_but_not_far() {
+    // The estimate assumes a packing fraction of 0.65, above what sedimentation reaches
+    // (0.59–0.63): it may not undercount, and should not overcount by more than 0.65/0.55.
+    for (packing, _, config) in [common::small(), common::wide()] {
+        let f = crackle::sample::sedimentation::footprint(config);
+        let ratio = f.grains / packing.len() as f64;
+        assert!(
+            (1.0..1.2).contains(&ratio),
+            "estimate {} of {} grains",
+            f.grains,
+            packing.len()
+        );
+        assert!(f.run_bytes > 0.0 && f.grid_bytes > 0.0);
+    }
+}

@@ -386,7 +386,7 @@ fn readers_never_panic_on_garbage() {
 }
 
 #[test]
-fn seeds_past_the_toml_range_and_a_misdirected_resume_are_refused() {
+fn seeds_past_the_toml_range_a_misdirected_resume_and_a_sample_too_big_are_refused() {
     let dir = common::temp_dir("reliability-seeds");
     // 2⁶³ is the first seed a run's config.toml could not hold.
     let out = dir.join("run");
@@ -418,5 +418,25 @@ fn seeds_past_the_toml_range_and_a_misdirected_resume_are_refused() {
         "drop --out",
     );
     assert!(!dir.join("elsewhere").exists());
+    // A cylinder inside the documented ranges whose sample no machine holds (≈ 10¹¹ grains)
+    // is stopped before anything is allocated or written (where the machine's memory can
+    // be read).
+    let big = dir.join("big");
+    if !Path::new("/proc/meminfo").exists() {
+        let _ = std::fs::remove_dir_all(&dir);
+        return;
+    }
+    assert_exit_2(
+        crackle()
+            .args(["sample", "--quiet", "--config"])
+            .arg(config_file(
+                &dir,
+                "[sample]\ndiameter_rmin = 1e5\nheight_rmin = 1e5\n",
+            ))
+            .arg("--out")
+            .arg(&big),
+        "sample.diameter_rmin",
+    );
+    assert!(!big.exists());
     let _ = std::fs::remove_dir_all(&dir);
 }

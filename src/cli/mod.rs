@@ -84,9 +84,52 @@ pub struct Common {
     pub threads: Option<usize>,
 }
 
+/// Stops, before anything is built, a configuration whose sample would not fit this
+/// machine's memory (`/proc/meminfo`; where it cannot be read, nothing is checked).
+pub fn check_fits(config: &Config) -> Result<()> {
+    let Some(total) = machine_memory_bytes() else {
+        return Ok(());
+    };
+    let f = crackle::sample::sedimentation::footprint(config);
+    let need = f.grid_bytes.max(0.0) + f.run_bytes.max(0.0);
+    if need > 0.8 * total {
+        return Err(crackle::Error::Setup(format!(
+            "the cylinder of sample.diameter_rmin = {} and sample.height_rmin = {} would hold \
+             ≈ {:.2e} grains and need ≈ {:.1} GiB, more than this machine's {:.1} GiB: make it \
+             smaller",
+            config.sample.diameter_rmin,
+            config.sample.height_rmin,
+            f.grains,
+            need / GIB,
+            total / GIB
+        ))
+        .into());
+    }
+    Ok(())
+}
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// `MemTotal` of `/proc/meminfo`, bytes.
+fn machine_memory_bytes() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemTotal:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
+}
+
 impl Common {
-    /// Resolves the configuration and sets up the thread pool.
+    /// Resolves the configuration, checks that its sample fits this machine
+    /// ([`check_fits`]) and sets up the thread pool.
     pub fn resolve(&self) -> Result<Config> {
+        let config = self.resolve_unchecked()?;
+        check_fits(&config)?;
+        Ok(config)
+    }
+
+    /// [`Common::resolve`] without the memory check (to print a configuration meant for
+    /// another machine).
+    pub fn resolve_unchecked(&self) -> Result<Config> {
         let text = match &self.config {
             Some(path) => Some(
                 std::fs::read_to_string(path).map_err(|e| crackle::Error::Io {
@@ -166,7 +209,7 @@ pub fn main() -> Result<()> {
         Command::VersusPaper(args) => versus::run(args),
         Command::Export(args) => export::run(args),
         Command::Config(args) => {
-            let config = args.common.resolve()?;
+            let config = args.common.resolve_unchecked()?;
             print!("{}", config.to_toml());
             Ok(())
         }

@@ -176,6 +176,9 @@ pub fn run(args: SweepArgs) -> Result<()> {
     let first_seed = args.first_seed.unwrap_or(base.seed);
     crackle::ensemble::check_seeds(first_seed, args.samples)?;
     let points = points(&base, &sets)?;
+    for (_, c) in &points {
+        super::check_fits(c)?;
+    }
     let manifest = SweepFile {
         crackle_version: env!("CARGO_PKG_VERSION").into(),
         keys,

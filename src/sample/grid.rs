@@ -33,6 +33,17 @@ impl Grid {
         }
     }
 
+    /// The number of cells [`Grid::new`] would allocate for the same box, as a float (it may
+    /// exceed any machine: that is what it is asked for).
+    pub fn cells_for(half_width: f64, height: f64, min_cell: f64) -> f64 {
+        let span = [2.0 * half_width, 2.0 * half_width, height];
+        let dims = span.map(|s| (s / min_cell).floor().max(1.0));
+        let cell = (0..3)
+            .map(|k| span[k] / dims[k])
+            .fold(f64::INFINITY, f64::min);
+        span.iter().map(|s| (s / cell).ceil().max(1.0)).product()
+    }
+
     /// Cell width.
     pub fn cell(&self) -> f64 {
         self.cell

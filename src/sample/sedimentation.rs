@@ -110,6 +110,46 @@ struct GrainParams {
     c_wall: f64,
 }
 
+/// What a sample of `config` will take, estimated before it is built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// Grains: the cylinder's volume at a packing fraction of 0.65 (above the 0.59–0.63
+    /// sedimentation reaches, so that the estimate errs high) over the mean grain volume
+    /// `4π⟨R³⟩/3` of the radius distribution.
+    pub grains: f64,
+    /// Bytes of the sedimentation's neighbour grid (one `Vec` per cell of `2 R_max + 2 R_min`).
+    pub grid_bytes: f64,
+    /// Bytes of a compression run, `RUN_BYTES_PER_GRAIN` per grain (measured: 130 MB for the
+    /// 19 348 grains of `paper`, 797 MB for 196 048 grains; docs/performance.md), without the
+    /// elastic check.
+    pub run_bytes: f64,
+}
+
+/// Skin of the sedimentation's neighbour grid and lists beyond a grain diameter, `R_min`.
+const GRID_SKIN: f64 = 2.0;
+
+/// Peak memory of a compression run per grain, bytes (docs/performance.md: 797 MB at
+/// 196 048 grains, 4.1 kB a grain).
+pub const RUN_BYTES_PER_GRAIN: f64 = 4200.0;
+
+/// The [`Footprint`] of a sample of `config` (validated).
+pub fn footprint(config: &Config) -> Footprint {
+    let s = &config.sample;
+    let r_max = s.radius_ratio;
+    let dist = RadiusDistribution::new(1.0, r_max, s.mean_radius_rmin, s.sigma_r);
+    let half = 0.5 * s.diameter_rmin;
+    let cylinder = std::f64::consts::PI * half * half * s.height_rmin;
+    let grain = 4.0 / 3.0 * std::f64::consts::PI * dist.moment(3.0);
+    let grains = 0.65 * cylinder / grain;
+    // The same box as `sediment_on_this_thread` builds.
+    let cells = Grid::cells_for(half, s.height_rmin + 8.0 * r_max, 2.0 * r_max + GRID_SKIN);
+    Footprint {
+        grains,
+        grid_bytes: cells * std::mem::size_of::<Vec<u32>>() as f64,
+        run_bytes: grains * RUN_BYTES_PER_GRAIN,
+    }
+}
+
 /// Builds the sample by sequential sedimentation, for the configuration's seed. The
 /// packing depends on the configuration alone, not on the number of threads.
 ///
@@ -132,9 +172,8 @@ fn sediment_on_this_thread(
     let dist = RadiusDistribution::new(1.0, r_max, s.mean_radius_rmin, s.sigma_r);
     let mut rng = rand_pcg::Pcg64::seed_from_u64(config.seed);
 
-    let skin = 2.0;
     let grid_height = h0 + 8.0 * r_max;
-    let mut grid = Grid::new(half, grid_height, 2.0 * r_max + skin);
+    let mut grid = Grid::new(half, grid_height, 2.0 * r_max + GRID_SKIN);
     let mut pos: Vec<Vector3<f64>> = Vec::new();
     let mut rad: Vec<f64> = Vec::new();
     let mut report = SedimentationReport::default();
@@ -181,16 +220,17 @@ fn sediment_on_this_thread(
             let world = World::new(&pos, &rad, &grid, half, r_max);
             drops
                 .par_iter()
-                .map(|&(r, x, y)| drop_grain(&world, &grain_params(r), config, x, y, skin))
+                .map(|&(r, x, y)| drop_grain(&world, &grain_params(r), config, x, y, GRID_SKIN))
                 .collect()
         };
         for (k, (settled, &(r, x, y))) in results.into_iter().zip(&drops).enumerate() {
             let conflict = k > 0
-                && (batch_start..pos.len()).any(|j| settled.near_path(pos[j], rad[j], r + skin));
+                && (batch_start..pos.len())
+                    .any(|j| settled.near_path(pos[j], rad[j], r + GRID_SKIN));
             let settled = if conflict {
                 report.refollowed += 1;
                 let world = World::new(&pos, &rad, &grid, half, r_max);
-                drop_grain(&world, &grain_params(r), config, x, y, skin)
+                drop_grain(&world, &grain_params(r), config, x, y, GRID_SKIN)
             } else {
                 settled
             };
