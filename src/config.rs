@@ -285,9 +285,12 @@ impl Default for BondsConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CompressionConfig {
-    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `4.5e-8`: the paper's
-    /// `1.8e-7` per step at a time step four times the default one, the paper's rate in wave
-    /// transits as its `t_c = 25 Δt` ≈ the crossing of `D0/2` implies (docs/model-choices.md).
+    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `4.5e-8`, a quarter of the
+    /// paper's `1.8e-7`: the paper's value per step is a rate in wave transits only with the
+    /// paper's time step, which it does not give (its `t_c = 25 Δt` ≈ the crossing of `D0/2`
+    /// says that step is longer than crackle's, i.e. its loading slower in transits), and at
+    /// `1.8e-7` the `paper` sample fails in ≈ 400 bursts instead of ≈ 1 800
+    /// (docs/model-choices.md).
     pub strain_per_step: f64,
     /// Thickness of each clamped layer in units of `R_max`: grains whose centre lies within
     /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.

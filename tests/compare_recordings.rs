@@ -141,3 +141,53 @@ fn stdout_sink_streams_a_readable_recording() {
         String::from_utf8_lossy(&same.stdout)
     );
 }
+
+/// The recording's `bursts/final/size` is the burst table, burst for burst, whether the
+/// table's `t_c` is `bursts.tc_steps` (the live grouping's) or the wave-crossing one known only
+/// at the end; `crackle compare` counts those bursts.
+#[test]
+fn the_recordings_bursts_are_the_tables_for_both_tc_rules() {
+    let dir = common::temp_dir("compare-bursts");
+    for (name, extra) in [
+        ("steps", ""),
+        ("crossing", "[bursts]\ntc_crossing_fraction = 0.05\n"),
+    ] {
+        let cfg = dir.join(format!("{name}.toml"));
+        std::fs::write(&cfg, format!("{TINY}{extra}")).unwrap();
+        let out = dir.join(name);
+        let status = crackle()
+            .args(["run", "--quiet", "--frames", "5", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(&out)
+            .status()
+            .unwrap();
+        assert!(status.success());
+        let table: Vec<(i64, f64)> = std::fs::read_to_string(out.join("bursts.csv"))
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[3].parse().unwrap(), f[1].parse().unwrap())
+            })
+            .collect();
+        assert!(table.len() > 3, "{name}: {} bursts", table.len());
+        let rec = crackle::telemetry::read::Recording::open(&out.join("run.rrd")).unwrap();
+        assert_eq!(rec.scalars("/bursts/final/size"), table, "{name}");
+        let live = rec.scalars("/bursts/size");
+        if name == "crossing" {
+            // The rules differ here, or the test proves nothing.
+            assert_ne!(
+                live.len(),
+                table.len(),
+                "{name}: the two t_c give the same bursts"
+            );
+        } else {
+            assert_eq!(live, table, "{name}");
+        }
+        let digest = crackle::telemetry::compare::digest(&rec).unwrap();
+        assert_eq!(digest.bursts, table.len() as f64);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

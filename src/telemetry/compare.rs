@@ -3,7 +3,8 @@
 //!
 //! From each recording: σ(ε) (`curves/stress_mpa` against `curves/strain`), its peak and the
 //! modulus (slope between 10 % and 50 % of the peak, as in summary.json), the broken beams
-//! (sum of `bursts/size`) and bursts (entities `sample/breaks/b*`), `stats/xi_all` and the
+//! and bursts of the burst table (`bursts/final/size`; in a recording without it, the live
+//! `bursts/size` and the entities `sample/breaks/b*`), `stats/xi_all` and the
 //! windowed `stats/xi_window` series; and the set of entities (burst entities counted, not
 //! listed).
 
@@ -69,14 +70,25 @@ pub fn digest(rec: &Recording) -> Result<RecordingDigest, crate::Error> {
             entities.insert(e);
         }
     }
+    // The burst table's bursts where the recording has them (a finished run), else the
+    // live ones (a run cut short, or a recording of an older crackle).
+    let table = rec.scalars("/bursts/final/size");
+    let (bursts, broken_beams) = if table.is_empty() {
+        (
+            bursts as f64,
+            rec.scalars("/bursts/size").iter().map(|(_, v)| v).sum(),
+        )
+    } else {
+        (table.len() as f64, table.iter().map(|(_, v)| v).sum())
+    };
     Ok(RecordingDigest {
         path: rec.path().display().to_string(),
         peak_stress_mpa: reading.peak_stress_pa,
         peak_strain: reading.peak_strain,
         // σ is in MPa here, so the slope is in MPa: ×1e-3 for GPa.
         modulus_gpa: reading.youngs_modulus_pa * 1e-3,
-        broken_beams: rec.scalars("/bursts/size").iter().map(|(_, v)| v).sum(),
-        bursts: bursts as f64,
+        broken_beams,
+        bursts,
         xi_all: rec
             .scalars("/stats/xi_all")
             .last()

@@ -23,7 +23,8 @@
 //!   values), and `stats/correlation_integral`: that window's `C(r)` as a line in
 //!   (log10 r/D0, log10 C); at the end `stats/xi_all`, ξ of all events (final fit), and, sent
 //!   as columns in one go, the final `stats/final/xi_window`, `stats/final/b_window` (with the
-//!   pooled cutoff, as windows.csv) and `bursts/final/energy_j`, `bursts/final/duration_s`;
+//!   pooled cutoff, as windows.csv) and `bursts/final/size`, `bursts/final/energy_j`,
+//!   `bursts/final/duration_s` (the burst table's bursts, whichever `t_c` it used);
 //! - `elastic_check/implicit_displacement`, `elastic_check/explicit_displacement`: the
 //!   displacement fields of the elastic check at its strain, as magnified arrows;
 //! - `log`: notable moments (start, implicit check, first break, and at the end yield, peak
@@ -431,6 +432,11 @@ impl Telemetry {
         let steps: Vec<u64> = result.bursts.iter().map(|b| b.last_step).collect();
         let energy: Vec<f64> = result.bursts.iter().map(|b| b.energy_j).collect();
         let duration: Vec<f64> = result.bursts.iter().map(|b| b.duration_s).collect();
+        // The live `bursts/size` closes bursts with `bursts.tc_steps`; the table may use the
+        // wave-crossing `t_c` (`bursts.tc_crossing_fraction`), known only once the modulus is:
+        // this series is the table's, burst for burst.
+        let size: Vec<f64> = result.bursts.iter().map(|b| b.size as f64).collect();
+        self.send_series(run, "bursts/final/size", &steps, &size)?;
         self.send_series(run, "bursts/final/energy_j", &steps, &energy)?;
         self.send_series(run, "bursts/final/duration_s", &steps, &duration)?;
         let w = self.params.window.max(1);
