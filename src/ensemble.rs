@@ -130,6 +130,8 @@ pub struct SampleScalars {
     pub band_localization: f64,
     /// Fraction of the mass inside the band's slab.
     pub band_slab_mass_fraction: f64,
+    /// Median local angle of the band's mid-surface to the load axis, degrees.
+    pub band_surface_angle_deg: f64,
     /// Fraction of the beams broken at the end.
     pub final_damage: f64,
     /// Size of the largest burst.
@@ -151,6 +153,7 @@ impl Default for SampleScalars {
             band_width_diameters: nan,
             band_localization: nan,
             band_slab_mass_fraction: nan,
+            band_surface_angle_deg: nan,
             final_damage: nan,
             largest_burst: 0,
             largest_burst_strain: nan,
@@ -259,6 +262,8 @@ pub struct Aggregate {
     pub youngs_modulus_pa: Spread,
     /// See `peak_strain`.
     pub band_angle_deg: Spread,
+    /// The band's median local surface angle (deg) across samples.
+    pub band_surface_angle_deg: Spread,
     /// Fragment mass fit of the pooled intermediate masses over each sample's mass: τ, μ,
     /// `m*/m0` (NaN when too few).
     pub tau_fragments: f64,
@@ -445,6 +450,9 @@ pub fn aggregate(
         peak_stress_pa: Spread::of(samples.iter().map(|s| s.peak_stress_pa)),
         youngs_modulus_pa: Spread::of(samples.iter().map(|s| s.youngs_modulus_pa)),
         band_angle_deg: Spread::of(samples.iter().map(|s| s.band_angle_deg)),
+        band_surface_angle_deg: Spread::of(
+            samples.iter().map(|s| s.scalars.band_surface_angle_deg),
+        ),
         tau_fragments: frag.map_or(f64::NAN, |f| f.exponent),
         tau_fragments_se: frag.map_or(f64::NAN, |f| f.exponent_se),
         mu_fragments: frag.map_or(f64::NAN, |f| f.stretch),

@@ -169,6 +169,10 @@ pub struct BandSummary {
     /// Fraction of the sample's mass inside the band's slab: what `band_localization` would
     /// be for damage spread uniformly (NaN if no band).
     pub band_slab_mass_fraction: f64,
+    /// Median local angle of the band's mid-surface to the load axis, degrees: the flanks'
+    /// angle where the band is curved (a cone), the plane's where it is flat (NaN if no band,
+    /// or too few columns).
+    pub band_surface_angle_deg: f64,
 }
 
 impl BandSummary {
@@ -191,6 +195,7 @@ impl BandSummary {
                 band_misplaced_fraction: nan,
                 band_localization: nan,
                 band_slab_mass_fraction: nan,
+                band_surface_angle_deg: nan,
             };
         };
         let (localization, slab) = if b.width_m > 0.0 {
@@ -222,6 +227,7 @@ impl BandSummary {
             band_misplaced_fraction: b.misplaced_fraction,
             band_localization: localization,
             band_slab_mass_fraction: slab,
+            band_surface_angle_deg: b.surface_angle_deg,
         }
     }
 }

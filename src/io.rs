@@ -755,6 +755,7 @@ pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
                 band_width_diameters: opt("band_width_diameters"),
                 band_localization: opt("band_localization"),
                 band_slab_mass_fraction: opt("band_slab_mass_fraction"),
+                band_surface_angle_deg: opt("band_surface_angle_deg"),
                 final_damage: opt("final_damage"),
                 largest_burst: count("largest_burst"),
                 largest_burst_strain: opt("largest_burst_strain"),

@@ -270,6 +270,13 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         |s| s.band_angle_deg,
     );
     t.per_sample(
+        "band_surface_angle_deg",
+        "band angle to the load axis, ° (median local angle of the band's mid-surface)",
+        "30–45",
+        Some((25.0, 50.0)),
+        |s| s.scalars.band_surface_angle_deg,
+    );
+    t.per_sample(
         "band_width_diameters",
         "band width, mean diameters",
         "5–8",

@@ -321,6 +321,7 @@ fn run_writes_the_documented_files() {
             "band_misplaced_fraction",
             "band_localization",
             "band_slab_mass_fraction",
+            "band_surface_angle_deg",
             "fragments",
             "largest_fragment_mass_fraction",
             "second_fragment_mass_fraction",

@@ -132,6 +132,13 @@ pub struct Band {
     pub misplaced_fraction: f64,
     /// Grains outside the two residues.
     pub particles: usize,
+    /// The median, over the band, of the local angle of its mid-surface to the load axis,
+    /// degrees: the surface half-way between the residues' facing faces, on columns of two
+    /// mean diameters across the plane, each column's slope fitted over the columns within
+    /// six diameters (see [`surface_angle`]). The plane's `angle_deg` for a flat band; the
+    /// flanks' angle for a curved one (a cone reads as a layer across the load in
+    /// `angle_deg`). NaN with fewer than [`SURFACE_MIN_COLUMNS`] columns.
+    pub surface_angle_deg: f64,
 }
 
 /// The mean of the smallest fraction `q` of `x` (reordered in place; at least one value).
@@ -321,11 +328,13 @@ pub fn damage_band(
     // A point on the mid-plane: the centroid of all grains moved onto it.
     let centroid = pos.iter().sum::<Vector3<f64>>() / pos.len() as f64;
     let centre = centroid + n * (mid + centre_s - n.dot(&centroid));
+    let surface_angle_deg = surface_angle(&n, &a, &b, mean_d);
     let mut normal = n;
     if normal.z < 0.0 {
         normal = -normal;
     }
     Some(Band {
+        surface_angle_deg,
         angle_deg: normal.z.abs().min(1.0).asin().to_degrees(),
         width_m: width,
         width_diameters: width / mean_d,
@@ -340,6 +349,114 @@ pub fn damage_band(
         },
         particles: frags.of_grain.iter().filter(|&&f| f >= 2).count(),
     })
+}
+
+/// Columns of the band's mid-surface a local angle needs; fewer give NaN.
+pub const SURFACE_MIN_COLUMNS: usize = 10;
+
+/// Width of the columns across the band's plane, in mean diameters.
+const SURFACE_COLUMN_DIAMETERS: f64 = 2.0;
+
+/// Radius over which a column's slope is fitted, in mean diameters.
+const SURFACE_FIT_DIAMETERS: f64 = 6.0;
+
+/// The median local angle of the mid-surface between the point sets `upper` (on the `+n`
+/// side) and `lower` to the load axis (`z`), degrees; `mean_d` the mean grain diameter.
+///
+/// The plane `n` is divided into square columns of [`SURFACE_COLUMN_DIAMETERS`]; in each
+/// column holding grains of both, the mid-surface lies half-way (along `n`) between the
+/// lowest grain of `upper` and the highest of `lower`. Each column's slope is the
+/// least-squares plane through the mid-surface heights of the columns within
+/// [`SURFACE_FIT_DIAMETERS`], so that a rough face does not read as a steep one; its normal
+/// `m` is at `asin |m_z|` to the load axis.
+pub fn surface_angle(
+    n: &Vector3<f64>,
+    upper: &[Vector3<f64>],
+    lower: &[Vector3<f64>],
+    mean_d: f64,
+) -> f64 {
+    use std::collections::HashMap;
+    // A right-handed frame (t1, t2, n).
+    let helper = if n.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let t1 = n.cross(&helper).normalize();
+    let t2 = n.cross(&t1);
+    let w = SURFACE_COLUMN_DIAMETERS * mean_d;
+    let key = |p: &Vector3<f64>| {
+        (
+            (t1.dot(p) / w).floor() as i64,
+            (t2.dot(p) / w).floor() as i64,
+        )
+    };
+    let mut low: HashMap<(i64, i64), f64> = HashMap::new();
+    for p in upper {
+        let e = low.entry(key(p)).or_insert(f64::INFINITY);
+        *e = e.min(n.dot(p));
+    }
+    let mut high: HashMap<(i64, i64), f64> = HashMap::new();
+    for p in lower {
+        let e = high.entry(key(p)).or_insert(f64::NEG_INFINITY);
+        *e = e.max(n.dot(p));
+    }
+    let mut columns: Vec<((i64, i64), f64)> = low
+        .iter()
+        .filter_map(|(k, &lo)| high.get(k).map(|&hi| (*k, 0.5 * (lo + hi))))
+        .collect();
+    // Deterministic order (hash maps iterate in any order).
+    columns.sort_by_key(|c| c.0);
+    if columns.len() < SURFACE_MIN_COLUMNS {
+        return f64::NAN;
+    }
+    let reach = SURFACE_FIT_DIAMETERS / SURFACE_COLUMN_DIAMETERS;
+    let mut angles: Vec<f64> = Vec::with_capacity(columns.len());
+    for &((i, j), _) in &columns {
+        // Least squares h = c + g1 u + g2 v over the neighbours (u, v in metres).
+        let (mut su, mut sv, mut sh, mut suu, mut svv, mut suv, mut suh, mut svh, mut k) =
+            (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+        for &((i2, j2), h) in &columns {
+            let (du, dv) = ((i2 - i) as f64, (j2 - j) as f64);
+            if du * du + dv * dv > reach * reach {
+                continue;
+            }
+            let (u, v) = (du * w, dv * w);
+            su += u;
+            sv += v;
+            sh += h;
+            suu += u * u;
+            svv += v * v;
+            suv += u * v;
+            suh += u * h;
+            svh += v * h;
+            k += 1.0;
+        }
+        if k < 6.0 {
+            continue;
+        }
+        // Centred normal equations for the two slopes.
+        let (cuu, cvv, cuv) = (suu - su * su / k, svv - sv * sv / k, suv - su * sv / k);
+        let (cuh, cvh) = (suh - su * sh / k, svh - sv * sh / k);
+        let det = cuu * cvv - cuv * cuv;
+        if det.abs() <= 1e-12 * (cuu * cvv).abs().max(f64::MIN_POSITIVE) {
+            continue;
+        }
+        let g1 = (cuh * cvv - cvh * cuv) / det;
+        let g2 = (cvh * cuu - cuh * cuv) / det;
+        let m = (n - t1 * g1 - t2 * g2).normalize();
+        angles.push(m.z.abs().min(1.0).asin().to_degrees());
+    }
+    if angles.len() < SURFACE_MIN_COLUMNS {
+        return f64::NAN;
+    }
+    angles.sort_by(|a, b| a.total_cmp(b));
+    let m = angles.len();
+    if m % 2 == 1 {
+        angles[m / 2]
+    } else {
+        0.5 * (angles[m / 2 - 1] + angles[m / 2])
+    }
 }
 
 impl Band {
@@ -374,10 +491,9 @@ mod tests {
         assert!((total - 1.0).abs() < 1e-15);
     }
 
-    /// A cylinder of grains on a jittered lattice, cut by a plane through its middle at
-    /// `angle` to the axis, with the grains within `width/2` of the plane outside the two
-    /// residues; returns the positions, the fragments and the mean diameter.
-    fn cut_cylinder(angle_deg: f64, width: f64, jitter: f64) -> (Vec<Vector3<f64>>, Fragments) {
+    /// A cylinder of grains (radius 10, height 46) on a lattice of spacing 0.5 jittered by
+    /// `jitter` of it.
+    fn cylinder_lattice(jitter: f64) -> Vec<Vector3<f64>> {
         let (r, h, a) = (10.0, 46.0, 0.5);
         let mut pos = Vec::new();
         let mut seed = 12345u64;
@@ -402,16 +518,19 @@ mod tests {
                 }
             }
         }
-        // The plane's normal makes 90° − angle with z.
-        let tilt = (90.0 - angle_deg).to_radians();
-        let n = Vector3::new(tilt.sin(), 0.0, tilt.cos());
-        let centre = Vector3::new(0.0, 0.0, 0.5 * h);
-        let side: Vec<f64> = pos.iter().map(|p| n.dot(&(p - centre))).collect();
+        pos
+    }
+
+    /// The fragments of grains `pos` cut by the surface where `side` vanishes (`side` ≈ the
+    /// signed distance to it): those within `width/2` of it single grains, the rest residue 0
+    /// (`side > 0`) or 1.
+    fn cut_by(pos: &[Vector3<f64>], side: impl Fn(&Vector3<f64>) -> f64, width: f64) -> Fragments {
         let of_grain: Vec<usize> = (0..pos.len())
             .map(|i| {
-                if side[i].abs() <= 0.5 * width {
+                let s = side(&pos[i]);
+                if s.abs() <= 0.5 * width {
                     2 + i
-                } else if side[i] > 0.0 {
+                } else if s > 0.0 {
                     0
                 } else {
                     1
@@ -434,7 +553,19 @@ mod tests {
             mass_fraction: 0.0,
             centre: [0.0; 3],
         }));
-        (pos, Fragments { list, of_grain })
+        Fragments { list, of_grain }
+    }
+
+    /// The cylinder cut by a plane through its middle at `angle` to the axis, the grains
+    /// within `width/2` of the plane outside the two residues.
+    fn cut_cylinder(angle_deg: f64, width: f64, jitter: f64) -> (Vec<Vector3<f64>>, Fragments) {
+        let pos = cylinder_lattice(jitter);
+        // The plane's normal makes 90° − angle with z.
+        let tilt = (90.0 - angle_deg).to_radians();
+        let n = Vector3::new(tilt.sin(), 0.0, tilt.cos());
+        let centre = Vector3::new(0.0, 0.0, 23.0);
+        let frags = cut_by(&pos, |p| n.dot(&(p - centre)), width);
+        (pos, frags)
     }
 
     #[test]
@@ -469,6 +600,70 @@ mod tests {
             let cut = (0..n).filter(|&i| frags.of_grain[i] >= 2).count();
             assert!(inside as f64 >= 0.9 * cut as f64, "{inside} of {cut}");
         }
+    }
+
+    #[test]
+    fn the_surface_angle_of_a_plane_is_the_planes() {
+        for (angle, width) in [(35.0, 3.0), (60.0, 2.0), (90.0, 4.0)] {
+            let (pos, frags) = cut_cylinder(angle, width, 0.3);
+            let n = pos.len();
+            let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+            assert!(
+                (band.surface_angle_deg - angle).abs() < 3.0,
+                "surface {} for a plane at {angle}°",
+                band.surface_angle_deg
+            );
+        }
+    }
+
+    #[test]
+    fn rough_faces_do_not_read_as_a_steep_surface() {
+        // A band across the load (90°) and one at 45°, each grain's side shifted at random by
+        // up to ±2 mean diameters (uncorrelated from grain to grain): the faces are rough,
+        // the surface is still flat.
+        let pos = cylinder_lattice(0.3);
+        for angle in [90.0f64, 45.0] {
+            let tilt = (90.0 - angle).to_radians();
+            let normal = Vector3::new(tilt.sin(), 0.0, tilt.cos());
+            let frags = cut_by(
+                &pos,
+                |p| {
+                    let hash =
+                        ((p.x * 12.9898 + p.y * 78.233 + p.z * 37.719).sin() * 43758.5453).fract();
+                    normal.dot(&(p - Vector3::new(0.0, 0.0, 23.0))) + 2.0 * (hash - 0.5)
+                },
+                2.0,
+            );
+            let n = pos.len();
+            let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+            assert!(
+                (band.surface_angle_deg - angle).abs() < 4.0,
+                "surface {} for a rough band at {angle}°",
+                band.surface_angle_deg
+            );
+        }
+    }
+
+    #[test]
+    fn a_cone_reads_as_its_flanks_angle_not_as_a_layer() {
+        // A cone with its apex down, its flanks at 40° to the axis (z rises by ρ cot 40°
+        // over a radius ρ), a band of 2 across: no single plane follows it, but its surface
+        // does.
+        let pos = cylinder_lattice(0.3);
+        let beta = 40f64.to_radians();
+        let frags = cut_by(
+            &pos,
+            |p| (p.z - 12.0 - (p.x * p.x + p.y * p.y).sqrt() / beta.tan()) * beta.sin(),
+            2.0,
+        );
+        let n = pos.len();
+        let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+        assert!(band.angle_deg > 70.0, "plane {}", band.angle_deg);
+        assert!(
+            (band.surface_angle_deg - 40.0).abs() < 5.0,
+            "surface {} for flanks at 40°",
+            band.surface_angle_deg
+        );
     }
 
     #[test]
