@@ -275,6 +275,11 @@ pub struct Aggregate {
     pub m_star_fraction: f64,
     /// Intermediate fragments pooled.
     pub fragments_pooled: usize,
+    /// The lower end `m_min/m0` of the mass fit (chosen by the Kolmogorov–Smirnov distance;
+    /// NaN when too few) and the fragments above it.
+    pub fragments_fit_min_fraction: f64,
+    /// See `fragments_fit_min_fraction`.
+    pub fragments_fitted: usize,
     /// Windows of consecutive bursts, by index.
     pub windows: Vec<PooledGroup>,
     /// Bins of `ε/ε_c`.
@@ -458,6 +463,8 @@ pub fn aggregate(
         mu_fragments: frag.map_or(f64::NAN, |f| f.stretch),
         m_star_fraction: frag.map_or(f64::NAN, |f| f.cutoff),
         fragments_pooled: intermediate.len(),
+        fragments_fit_min_fraction: frag.map_or(f64::NAN, |f| f.x_min),
+        fragments_fitted: frag.map_or(0, |f| f.events),
         windows,
         strain_bins,
         strain_ratio_bin: ratio_bin,

@@ -172,3 +172,49 @@ fn the_likelihood_ratio_asks_for_a_cutoff_only_when_there_is_one() {
     );
     assert!(cut.ks < pure.ks);
 }
+
+/// The fragment-mass fit finds where the power law starts: masses drawn from
+/// `p(m) ∝ m^{−2.1}` on `[10⁻³, 1]` (400 of them) plus 200 lighter ones spread evenly in
+/// `ln m` over `[10⁻⁵, 10⁻³]` (a range sparser than the power law, as the lightest fragments
+/// of a few grains are). From the lightest mass the exponent comes out far below 2.1; with the
+/// lower bound chosen by the Kolmogorov–Smirnov distance it is recovered within two standard
+/// errors, from a lower bound at or above 10⁻³.
+#[test]
+fn the_fragment_fit_starts_where_the_power_law_does() {
+    use crackle::analysis::crackling::fit_fragment_masses;
+    let mut rng = Pcg64::seed_from_u64(2013);
+    let tau: f64 = 2.1;
+    let (lo, hi) = (1e-3f64, 1.0f64);
+    let mut masses: Vec<f64> = (0..400)
+        .map(|_| {
+            // Inverse CDF of m^{−τ} on [lo, hi].
+            let u: f64 = rng.random();
+            let a = lo.powf(1.0 - tau);
+            let b = hi.powf(1.0 - tau);
+            (a + u * (b - a)).powf(1.0 / (1.0 - tau))
+        })
+        .collect();
+    masses.extend((0..200).map(|_| {
+        let u: f64 = rng.random();
+        (1e-5f64.ln() + u * (lo.ln() - 1e-5f64.ln())).exp()
+    }));
+    let naive = fit(
+        &masses,
+        Domain::Continuous {
+            x_min: 1e-5,
+            x_max: hi,
+        },
+        Cutoff::None,
+    )
+    .unwrap();
+    assert!(naive.exponent < 1.6, "from the lightest: {}", naive.exponent);
+    let f = fit_fragment_masses(&masses).unwrap();
+    assert!(
+        (f.exponent - tau).abs() <= 2.0 * f.exponent_se.max(0.05),
+        "τ {} ± {} from m_min {}",
+        f.exponent,
+        f.exponent_se,
+        f.x_min
+    );
+    assert!(f.x_min >= 0.9e-3, "m_min {}", f.x_min);
+}

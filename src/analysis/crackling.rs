@@ -243,26 +243,49 @@ fn binned_exponent(pairs: &[(f64, f64)]) -> (f64, f64) {
     fit_line(&xs, &ys, Some(&ws)).map_or((f64::NAN, f64::NAN), |f| (f.slope, f.slope_se))
 }
 
+/// Fewest fragments above the lower bound of the mass fit.
+pub const FRAGMENT_FIT_MIN_EVENTS: usize = 10;
+
 /// `p(m) ∝ m^{−τ} exp(−(m/m*)^μ)` on the intermediate fragment masses `masses` (the two
-/// residues left out by the caller), by continuous maximum likelihood over their range;
-/// `None` with fewer than 10.
+/// residues and the powder left out by the caller), by continuous maximum likelihood on
+/// `[m_min, max m]`, with `m_min` chosen as Clauset, Shalizi & Newman (2009) do: among the
+/// masses at the 0, 2.5, …, 80 % quantiles (keeping at least [`FRAGMENT_FIT_MIN_EVENTS`] above),
+/// the one whose fit is closest to the data (Kolmogorov–Smirnov). Grains differ 8 000-fold in
+/// mass, so the lightest fragments of a few grains are sparser than the power law and a fit
+/// from the lightest one bends the exponent below 1 (or below 0). `None` with fewer than
+/// [`FRAGMENT_FIT_MIN_EVENTS`] masses.
 pub fn fit_fragment_masses(masses: &[f64]) -> Option<PowerLawFit> {
-    if masses.len() < 10 {
+    if masses.len() < FRAGMENT_FIT_MIN_EVENTS {
         return None;
     }
-    let lo = masses.iter().cloned().fold(f64::INFINITY, f64::min);
-    let hi = masses.iter().cloned().fold(0.0, f64::max);
-    fit(
-        masses,
-        Domain::Continuous {
-            x_min: lo,
-            x_max: hi,
-        },
-        Cutoff::Fitted {
-            c_min: C_MIN,
-            c_max: 4.0,
-        },
-    )
+    let mut sorted: Vec<f64> = masses.iter().copied().filter(|m| m.is_finite()).collect();
+    sorted.sort_by(f64::total_cmp);
+    let hi = *sorted.last()?;
+    let n = sorted.len();
+    let mut best: Option<PowerLawFit> = None;
+    for k in 0..=32 {
+        let i = (k as f64 * 0.025 * n as f64).floor() as usize;
+        if n - i < FRAGMENT_FIT_MIN_EVENTS {
+            break;
+        }
+        let fit = fit(
+            &sorted[i..],
+            Domain::Continuous {
+                x_min: sorted[i],
+                x_max: hi,
+            },
+            Cutoff::Fitted {
+                c_min: C_MIN,
+                c_max: 4.0,
+            },
+        );
+        if let Some(f) = fit.filter(|f| f.ks.is_finite()) {
+            if best.is_none_or(|b| f.ks < b.ks) {
+                best = Some(f);
+            }
+        }
+    }
+    best
 }
 
 /// The all-event burst-size fits.

@@ -486,8 +486,14 @@ fn describe(a: &Aggregate) -> String {
         a.band_angle_deg.n
     ));
     s.push_str(&format!(
-        "aggregate: fragments τ = {:.3} ± {:.3}, μ = {:.2}, m*/m0 = {:.4} ({} intermediate fragments)\n",
-        a.tau_fragments, a.tau_fragments_se, a.mu_fragments, a.m_star_fraction, a.fragments_pooled
+        "aggregate: fragments τ = {:.3} ± {:.3}, μ = {:.2}, m*/m0 = {:.4} ({} intermediate fragments, {} above the fit's m_min/m0 = {:.2e})\n",
+        a.tau_fragments,
+        a.tau_fragments_se,
+        a.mu_fragments,
+        a.m_star_fraction,
+        a.fragments_pooled,
+        a.fragments_fitted,
+        a.fragments_fit_min_fraction
     ));
     for w in &a.windows {
         s.push_str(&format!(
