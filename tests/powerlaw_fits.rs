@@ -207,7 +207,11 @@ fn the_fragment_fit_starts_where_the_power_law_does() {
         Cutoff::None,
     )
     .unwrap();
-    assert!(naive.exponent < 1.6, "from the lightest: {}", naive.exponent);
+    assert!(
+        naive.exponent < 1.6,
+        "from the lightest: {}",
+        naive.exponent
+    );
     let f = fit_fragment_masses(&masses).unwrap();
     assert!(
         (f.exponent - tau).abs() <= 2.0 * f.exponent_se.max(0.05),

@@ -279,10 +279,8 @@ pub fn fit_fragment_masses(masses: &[f64]) -> Option<PowerLawFit> {
                 c_max: 4.0,
             },
         );
-        if let Some(f) = fit.filter(|f| f.ks.is_finite()) {
-            if best.is_none_or(|b| f.ks < b.ks) {
-                best = Some(f);
-            }
+        if let Some(f) = fit.filter(|f| f.ks.is_finite() && best.is_none_or(|b| f.ks < b.ks)) {
+            best = Some(f);
         }
     }
     best
