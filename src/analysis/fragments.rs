@@ -556,6 +556,12 @@ mod tests {
         Fragments { list, of_grain }
     }
 
+    /// The band of grains of unit mass and radius 0.25 (mean diameter 0.5).
+    fn unit_band(pos: &[Vector3<f64>], frags: &Fragments) -> Band {
+        let n = pos.len();
+        damage_band(frags, pos, &vec![1.0; n], &vec![0.25; n]).unwrap()
+    }
+
     /// The cylinder cut by a plane through its middle at `angle` to the axis, the grains
     /// within `width/2` of the plane outside the two residues.
     fn cut_cylinder(angle_deg: f64, width: f64, jitter: f64) -> (Vec<Vector3<f64>>, Fragments) {
@@ -573,8 +579,7 @@ mod tests {
         // Mean diameter 0.5 (radii 0.25): widths in diameters are twice the lengths.
         for (angle, width) in [(35.0, 3.0), (60.0, 2.0), (90.0, 4.0), (10.0, 2.5)] {
             let (pos, frags) = cut_cylinder(angle, width, 0.3);
-            let n = pos.len();
-            let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+            let band = unit_band(&pos, &frags);
             assert!(
                 (band.angle_deg - angle).abs() < 1.5,
                 "angle {} for {angle}",
@@ -593,11 +598,11 @@ mod tests {
             assert!(Vector3::from(band.normal).dot(&c).abs() < 0.2);
             // Every grain of the cut slab is inside the band's slab, no residue grain far
             // from it is.
-            let inside = (0..n)
+            let inside = (0..pos.len())
                 .filter(|&i| frags.of_grain[i] >= 2)
                 .filter(|&i| band.contains(&pos[i]))
                 .count();
-            let cut = (0..n).filter(|&i| frags.of_grain[i] >= 2).count();
+            let cut = (0..pos.len()).filter(|&i| frags.of_grain[i] >= 2).count();
             assert!(inside as f64 >= 0.9 * cut as f64, "{inside} of {cut}");
         }
     }
@@ -606,8 +611,7 @@ mod tests {
     fn the_surface_angle_of_a_plane_is_the_planes() {
         for (angle, width) in [(35.0, 3.0), (60.0, 2.0), (90.0, 4.0)] {
             let (pos, frags) = cut_cylinder(angle, width, 0.3);
-            let n = pos.len();
-            let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+            let band = unit_band(&pos, &frags);
             assert!(
                 (band.surface_angle_deg - angle).abs() < 3.0,
                 "surface {} for a plane at {angle}°",
@@ -634,8 +638,7 @@ mod tests {
                 },
                 2.0,
             );
-            let n = pos.len();
-            let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+            let band = unit_band(&pos, &frags);
             assert!(
                 (band.surface_angle_deg - angle).abs() < 4.0,
                 "surface {} for a rough band at {angle}°",
@@ -656,8 +659,7 @@ mod tests {
             |p| (p.z - 12.0 - (p.x * p.x + p.y * p.y).sqrt() / beta.tan()) * beta.sin(),
             2.0,
         );
-        let n = pos.len();
-        let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+        let band = unit_band(&pos, &frags);
         assert!(band.angle_deg > 70.0, "plane {}", band.angle_deg);
         assert!(
             (band.surface_angle_deg - 40.0).abs() < 5.0,
@@ -674,8 +676,7 @@ mod tests {
         for (i, p) in pos.iter().enumerate() {
             frags.of_grain[i] = if p.x * p.x + p.y * p.y < 40.0 { 0 } else { 1 };
         }
-        let n = pos.len();
-        let band = damage_band(&frags, &pos, &vec![1.0; n], &vec![0.25; n]).unwrap();
+        let band = unit_band(&pos, &frags);
         assert!(band.gap_m < 0.0, "gap {}", band.gap_m);
         assert!(band.misplaced_fraction > 0.1, "{}", band.misplaced_fraction);
         assert_eq!(band.width_m, 0.0);
