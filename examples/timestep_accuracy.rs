@@ -55,13 +55,7 @@ fn axial(dt_fraction: f64) -> (f64, f64, f64) {
 /// The relative energy drift of an undamped 40-grain cluster of `sample` over 10⁴ steps.
 fn cluster_drift(packing: &crackle::sample::Packing, dt_fraction: f64) -> f64 {
     let centre = Vector3::new(0.0, 0.0, 0.5 * packing.height_m);
-    let mut idx: Vec<usize> = (0..packing.len()).collect();
-    idx.sort_by(|&a, &b| {
-        (packing.positions[a] - centre)
-            .norm()
-            .total_cmp(&(packing.positions[b] - centre).norm())
-    });
-    idx.truncate(40);
+    let idx = packing.nearest(&centre, 40);
     let pos: Vec<Vector3<f64>> = idx.iter().map(|&i| packing.positions[i]).collect();
     let rad: Vec<f64> = idx.iter().map(|&i| packing.radii[i]).collect();
     let net = BeamNetwork::delaunay(&pos, &rad, 6e9, 0.2).expect("the cluster's Delaunay");

@@ -23,13 +23,7 @@ use rand::{RngExt, SeedableRng};
 fn cluster(params: EngineParams, seed: u64) -> Engine {
     let (packing, _, config) = common::small();
     let centre = Vector3::new(0.0, 0.0, 0.5 * packing.height_m);
-    let mut idx: Vec<usize> = (0..packing.len()).collect();
-    idx.sort_by(|&a, &b| {
-        (packing.positions[a] - centre)
-            .norm()
-            .total_cmp(&(packing.positions[b] - centre).norm())
-    });
-    idx.truncate(40);
+    let idx = packing.nearest(&centre, 40);
     let pos: Vec<Vector3<f64>> = idx.iter().map(|&i| packing.positions[i]).collect();
     let rad: Vec<f64> = idx.iter().map(|&i| packing.radii[i]).collect();
     let m = &config.material;

@@ -30,6 +30,18 @@ pub struct Packing {
 }
 
 impl Packing {
+    /// The indices of the `k` grains whose centres lie nearest `point` (m), nearest first.
+    pub fn nearest(&self, point: &Vector3<f64>, k: usize) -> Vec<usize> {
+        let mut idx: Vec<usize> = (0..self.len()).collect();
+        idx.sort_by(|&a, &b| {
+            (self.positions[a] - point)
+                .norm()
+                .total_cmp(&(self.positions[b] - point).norm())
+        });
+        idx.truncate(k);
+        idx
+    }
+
     /// Number of grains.
     pub fn len(&self) -> usize {
         self.radii.len()
