@@ -17,8 +17,13 @@ fn crackle() -> Command {
 }
 
 fn tiny_run(dir: &Path, name: &str, seed: u64, threads: usize) -> PathBuf {
-    let cfg = dir.join("tiny.toml");
-    std::fs::write(&cfg, TINY).unwrap();
+    tiny_run_with(dir, name, TINY, seed, threads)
+}
+
+/// A run of the configuration `text` into `dir/name`; its recording.
+fn tiny_run_with(dir: &Path, name: &str, text: &str, seed: u64, threads: usize) -> PathBuf {
+    let cfg = dir.join(format!("{name}.toml"));
+    std::fs::write(&cfg, text).unwrap();
     let out = dir.join(name);
     let status = crackle()
         .args(["run", "--quiet", "--frames", "5", "--config"])
@@ -107,7 +112,7 @@ fn compare_tells_equal_from_different_runs() {
 fn stdout_sink_streams_a_readable_recording() {
     let dir = common::temp_dir("compare-stdout");
     let file = tiny_run(&dir, "file", 1, 2);
-    let cfg = dir.join("tiny.toml");
+    let cfg = dir.join("file.toml");
     let out = crackle()
         .args([
             "run",
@@ -152,17 +157,8 @@ fn the_recordings_bursts_are_the_tables_for_both_tc_rules() {
         ("steps", ""),
         ("crossing", "[bursts]\ntc_crossing_fraction = 0.05\n"),
     ] {
-        let cfg = dir.join(format!("{name}.toml"));
-        std::fs::write(&cfg, format!("{TINY}{extra}")).unwrap();
+        let rrd = tiny_run_with(&dir, name, &format!("{TINY}{extra}"), 1, 2);
         let out = dir.join(name);
-        let status = crackle()
-            .args(["run", "--quiet", "--frames", "5", "--config"])
-            .arg(&cfg)
-            .arg("--out")
-            .arg(&out)
-            .status()
-            .unwrap();
-        assert!(status.success());
         let table: Vec<(i64, f64)> = std::fs::read_to_string(out.join("bursts.csv"))
             .unwrap()
             .lines()
@@ -173,7 +169,7 @@ fn the_recordings_bursts_are_the_tables_for_both_tc_rules() {
             })
             .collect();
         assert!(table.len() > 3, "{name}: {} bursts", table.len());
-        let rec = crackle::telemetry::read::Recording::open(&out.join("run.rrd")).unwrap();
+        let rec = crackle::telemetry::read::Recording::open(&rrd).unwrap();
         assert_eq!(rec.scalars("/bursts/final/size"), table, "{name}");
         let live = rec.scalars("/bursts/size");
         if name == "crossing" {
