@@ -158,11 +158,28 @@ pub fn read_packing(dir: &Path) -> Result<Packing> {
                 message: format!("line {line}: expected 5 columns, found {}", record.len()),
             });
         }
-        let r = field(4)?;
-        if r <= 0.0 {
+        // Grains are numbered 0, 1, 2, … in the order they settled: a duplicate or a gap is a
+        // table spliced or edited by hand.
+        let id = field(0)?;
+        if id != row as f64 {
             return Err(Error::Format {
                 path: csv_path.clone(),
-                message: format!("line {line}: column `radius`: expected a positive radius"),
+                message: format!(
+                    "line {line}: column `id`: expected {row} (ids are 0, 1, 2, … in order), \
+                     found {id}"
+                ),
+            });
+        }
+        let r = field(4)?;
+        // Sedimentation draws every radius in [R_min, R_max]: 1e-9 of slack for the decimal
+        // round trip.
+        if r < r_min_m * (1.0 - 1e-9) {
+            return Err(Error::Format {
+                path: csv_path.clone(),
+                message: format!(
+                    "line {line}: column `radius`: {r} m is below r_min_m = {r_min_m} m of \
+                     packing.json"
+                ),
             });
         }
         packing
@@ -174,6 +191,19 @@ pub fn read_packing(dir: &Path) -> Result<Packing> {
         return Err(Error::Format {
             path: csv_path,
             message: "no grains".into(),
+        });
+    }
+    // A table cut at a line boundary reads as a smaller sample: the count in packing.json says.
+    if let Some(listed) = meta.get("particles")
+        && listed.as_u64() != Some(packing.len() as u64)
+    {
+        return Err(Error::Format {
+            path: csv_path,
+            message: format!(
+                "{} grains, but packing.json lists `particles` = {listed}: the table was cut \
+                 short or belongs to another sample",
+                packing.len()
+            ),
         });
     }
     // A packing must be what sedimentation makes: grains inside the cylinder of

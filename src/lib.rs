@@ -23,6 +23,7 @@ pub mod experiment;
 pub mod implicit;
 pub mod integrate;
 pub mod io;
+pub mod outdir;
 pub mod progress;
 pub mod reproduction;
 pub mod sample;

@@ -108,7 +108,9 @@ fn sigterm_then_resume_is_bit_identical() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    wait_for(&out.join("checkpoint.bin"), &mut child);
+    // The run is staged beside its directory until it ends.
+    wait_for(&dir.join("out.partial/checkpoint.bin"), &mut child);
+    assert!(!out.exists(), "nothing in --out before the run has ended");
     let status = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -125,6 +127,10 @@ fn sigterm_then_resume_is_bit_identical() {
     let rec = crackle::telemetry::read::Recording::open(&out.join("run.rrd")).unwrap();
     assert!(!rec.scalars("/curves/stress_mpa").is_empty());
     assert!(out.join("checkpoint.bin").exists());
+    assert!(
+        !dir.join("out.partial").exists(),
+        "the interrupted run was moved into place"
+    );
 
     let resumed = crackle()
         .args(["run", "--quiet", "--resume"])
@@ -141,17 +147,21 @@ fn killed_run_resumes_from_its_last_checkpoint() {
     let (cfg, expected) = reference();
     let dir = common::temp_dir("reliability-kill");
     let out = dir.join("out");
+    let stage = dir.join("out.partial");
     let mut child = run_command(cfg, &out).spawn().unwrap();
-    wait_for(&out.join("checkpoint.bin"), &mut child);
+    wait_for(&stage.join("checkpoint.bin"), &mut child);
     child.kill().unwrap();
     let _ = child.wait();
+    // Killed outright, the run is in its staging directory; resumed, it ends in --out.
+    assert!(!out.exists());
     let resumed = crackle()
         .args(["run", "--quiet", "--resume"])
-        .arg(&out)
+        .arg(&stage)
         .status()
         .unwrap();
     assert!(resumed.success());
     assert_eq!(&outputs(&out), expected);
+    assert!(!stage.exists());
 }
 
 #[test]
@@ -161,8 +171,13 @@ fn absurd_time_step_ends_in_the_diagnostic() {
         &dir,
         &TINY.replace("checkpoint_every = 500", "dt_fraction = 0.5"),
     );
+    // Into a directory that holds a good run, replacing it: the failed run leaves it as it
+    // was and its own output beside it, in out.partial.
     let out = dir.join("out");
-    let end = run_command(&cfg, &out).output().unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("summary.json"), "a good run").unwrap();
+    std::fs::write(out.join("run.rrd"), "its recording").unwrap();
+    let end = run_command(&cfg, &out).arg("--force").output().unwrap();
     assert_eq!(end.status.code(), Some(1));
     let err = String::from_utf8_lossy(&end.stderr);
     assert_eq!(err.trim().lines().count(), 1, "{err}");
@@ -170,6 +185,24 @@ fn absurd_time_step_ends_in_the_diagnostic() {
         err.contains("diverged at step") && err.contains("dt_fraction"),
         "{err}"
     );
+    assert!(
+        err.contains("out.partial") && err.contains("is as it was"),
+        "{err}"
+    );
+    let names: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(names.len(), 2, "{names:?}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("summary.json")).unwrap(),
+        "a good run"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("run.rrd")).unwrap(),
+        "its recording"
+    );
+    let out = dir.join("out.partial");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "diverged");
@@ -238,6 +271,18 @@ fn bad_packings_checkpoints_and_tables_are_refused() {
     let outside = variant("outside", &(outside.join("\n") + "\n"));
     // Cut in the middle of a line.
     let truncated = variant("truncated", &csv[..csv.len() / 2]);
+    // Cut at a line boundary: a smaller sample, unless the count of packing.json is checked.
+    let cut = variant("cut", &(lines[..lines.len() / 2].join("\n") + "\n"));
+    // Grain 1 numbered 0 again.
+    let mut dup = lines.clone();
+    let renumbered = format!("{},{}", first[0], second[1..].join(","));
+    dup[2] = &renumbered;
+    let duplicate = variant("duplicate", &(dup.join("\n") + "\n"));
+    // Grain 0 a thousandth of R_min (it tripled the peak stress when accepted).
+    let mut small = lines.clone();
+    let speck = format!("{},{},{},{},1e-9", first[0], first[1], first[2], first[3]);
+    small[1] = &speck;
+    let speck = variant("speck", &(small.join("\n") + "\n"));
     let out = dir.join("out");
     std::fs::create_dir_all(&out).unwrap();
     std::fs::write(out.join("summary.json"), "earlier result").unwrap();
@@ -245,17 +290,22 @@ fn bad_packings_checkpoints_and_tables_are_refused() {
         (&overlap, "overlap"),
         (&outside, "sticks out of the cylinder"),
         (&truncated, "packing.csv"),
+        (&cut, "lists `particles`"),
+        (&duplicate, "column `id`: expected 1"),
+        (&speck, "below r_min_m"),
     ] {
         assert_exit_2(
             crackle()
-                .args(["run", "--quiet", "--sample"])
+                .args(["run", "--quiet", "--force", "--sample"])
                 .arg(d)
                 .arg("--out")
                 .arg(&out),
             expect,
         );
     }
-    // An earlier result in the output directory is never overwritten by a refused run.
+    // An earlier result in the output directory is never overwritten by a refused run, even
+    // one that was allowed to replace it; and no staging directory is left behind.
+    assert!(!dir.join("out.partial").exists());
     assert_eq!(
         std::fs::read_to_string(out.join("summary.json")).unwrap(),
         "earlier result"
@@ -286,10 +336,34 @@ fn bad_packings_checkpoints_and_tables_are_refused() {
     let run_dir = dir.join("run");
     assert!(run_command(cfg, &run_dir).status().unwrap().success());
     let bursts = std::fs::read_to_string(run_dir.join("bursts.csv")).unwrap();
+    let summary = std::fs::read(run_dir.join("summary.json")).unwrap();
     std::fs::write(run_dir.join("bursts.csv"), &bursts[..bursts.len() * 2 / 3]).unwrap();
     assert_exit_2(
         crackle().args(["analyze", "--quiet"]).arg(&run_dir),
         "bursts.csv",
+    );
+    // Cut at a line boundary, or a burst larger than the network: refused by the summary's
+    // counts, and the summary's statistics are left alone.
+    let lines: Vec<&str> = bursts.lines().collect();
+    assert!(lines.len() > 4, "the tiny run has bursts to cut");
+    let cut = lines[..lines.len() / 2].join("\n") + "\n";
+    std::fs::write(run_dir.join("bursts.csv"), cut).unwrap();
+    assert_exit_2(
+        crackle().args(["analyze", "--quiet"]).arg(&run_dir),
+        "summary.json has `bursts`",
+    );
+    let mut fields: Vec<String> = lines[1].split(',').map(String::from).collect();
+    fields[1] = "100000000".into();
+    let mut huge: Vec<String> = lines.iter().map(|l| l.to_string()).collect();
+    huge[1] = fields.join(",");
+    std::fs::write(run_dir.join("bursts.csv"), huge.join("\n") + "\n").unwrap();
+    assert_exit_2(
+        crackle().args(["analyze", "--quiet"]).arg(&run_dir),
+        "but the network has",
+    );
+    assert_eq!(
+        std::fs::read(run_dir.join("summary.json")).unwrap(),
+        summary
     );
 }
 
@@ -341,11 +415,12 @@ fn readers_never_panic_on_garbage() {
     // Checkpoints: every corruption is caught (the checksum sees flipped bytes).
     let ckpt_dir = dir.join("ckpt");
     let mut child = run_command(cfg, &ckpt_dir).spawn().unwrap();
-    wait_for(&ckpt_dir.join("checkpoint.bin"), &mut child);
+    let ckpt = dir.join("ckpt.partial/checkpoint.bin");
+    wait_for(&ckpt, &mut child);
     std::thread::sleep(Duration::from_millis(50));
     child.kill().unwrap();
     let _ = child.wait();
-    let good = std::fs::read(ckpt_dir.join("checkpoint.bin")).unwrap();
+    let good = std::fs::read(&ckpt).unwrap();
     assert!(crackle::checkpoint::decode(&good).is_ok());
     for _ in 0..200 {
         let b = mutate(&good, &mut rng);
@@ -439,4 +514,66 @@ fn seeds_past_the_toml_range_a_misdirected_resume_and_a_sample_too_big_are_refus
     );
     assert!(!big.exists());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A directory that holds a run is replaced only with --force, and then whole: no file of the
+/// old run stays beside the new one. A recording named by --save is protected the same way,
+/// and a recording cut short is refused by `crackle compare` (exit 2) instead of compared.
+#[test]
+fn an_earlier_run_is_replaced_only_when_asked_and_then_whole() {
+    let (cfg, expected) = reference();
+    let dir = common::temp_dir("reliability-replace");
+    let out = dir.join("out");
+    assert!(run_command(cfg, &out).status().unwrap().success());
+    let rrd = std::fs::read(out.join("run.rrd")).unwrap();
+    assert_exit_2(&mut run_command(cfg, &out), "--force");
+    assert_eq!(std::fs::read(out.join("run.rrd")).unwrap(), rrd);
+    assert!(!dir.join("out.partial").exists());
+
+    // An interrupted run's checkpoint: the message points to --resume.
+    std::fs::write(out.join("checkpoint.bin"), b"a checkpoint").unwrap();
+    assert_exit_2(&mut run_command(cfg, &out), "--resume");
+    assert_eq!(
+        std::fs::read(out.join("checkpoint.bin")).unwrap(),
+        b"a checkpoint"
+    );
+
+    // With --force and no recording, the new run's files and nothing of the old one.
+    let end = run_command(cfg, &out)
+        .args(["--force", "--no-recording"])
+        .output()
+        .unwrap();
+    assert!(end.status.success(), "{end:?}");
+    assert!(
+        !out.join("run.rrd").exists(),
+        "the old recording beside the new tables"
+    );
+    assert!(!out.join("checkpoint.bin").exists());
+    assert_eq!(&outputs(&out), expected);
+    assert!(!dir.join("out.partial").exists());
+
+    // --save FILE: an existing file needs --force; the new recording replaces it whole.
+    let saved = dir.join("saved.rrd");
+    std::fs::write(&saved, b"another recording").unwrap();
+    let other = dir.join("other");
+    assert_exit_2(
+        run_command(cfg, &other).arg("--save").arg(&saved),
+        "--force",
+    );
+    assert!(!other.exists());
+    assert_eq!(std::fs::read(&saved).unwrap(), b"another recording");
+    let end = run_command(cfg, &other)
+        .arg("--save")
+        .arg(&saved)
+        .arg("--force")
+        .output()
+        .unwrap();
+    assert!(end.status.success(), "{end:?}");
+    crackle::telemetry::read::Recording::open_complete(&saved).unwrap();
+    assert!(!dir.join("saved.rrd.partial").exists());
+
+    // A recording cut short (a full disk, a killed run): compare says so and exits 2.
+    let cut = dir.join("cut.rrd");
+    std::fs::write(&cut, &rrd[..rrd.len() / 2]).unwrap();
+    assert_exit_2(crackle().arg("compare").arg(&saved).arg(&cut), "incomplete");
 }

@@ -102,6 +102,51 @@ fn run_config(args: &AnalyzeArgs) -> Result<crackle::Config> {
     Ok(config)
 }
 
+/// Cross-checks `bursts.csv` against the run's summary, so that a table cut at a line
+/// boundary or from another run is refused instead of analysed: every break is in one burst
+/// (the sizes add up to `broken_beams`), the rows are the summary's `bursts`, and no burst is
+/// larger than the network.
+fn check_bursts(
+    bursts: &[crackle::analysis::crackling::BurstRecord],
+    summary: &serde_json::Value,
+    beams: usize,
+    path: &std::path::Path,
+) -> Result<()> {
+    let bad = |message: String| -> anyhow::Error {
+        crackle::Error::Format {
+            path: path.to_path_buf(),
+            message,
+        }
+        .into()
+    };
+    if let Some((i, b)) = bursts.iter().enumerate().find(|(_, b)| b.size > beams) {
+        return Err(bad(format!(
+            "line {}: a burst of {} beams, but the network has {beams} (summary.json)",
+            i + 2,
+            b.size
+        )));
+    }
+    if let Some(n) = summary.get("bursts").and_then(|v| v.as_u64())
+        && n != bursts.len() as u64
+    {
+        return Err(bad(format!(
+            "{} bursts, but summary.json has `bursts` = {n}: the table was cut short or \
+             belongs to another run",
+            bursts.len()
+        )));
+    }
+    let total: usize = bursts.iter().map(|b| b.size).sum();
+    if let Some(n) = summary.get("broken_beams").and_then(|v| v.as_u64())
+        && n != total as u64
+    {
+        return Err(bad(format!(
+            "the bursts hold {total} breaks, but summary.json has `broken_beams` = {n}: the \
+             table was altered or belongs to another run"
+        )));
+    }
+    Ok(())
+}
+
 #[derive(Debug, Args)]
 pub struct AnalyzeArgs {
     #[command(flatten)]
@@ -138,7 +183,9 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     };
     let beams = number("beams")? as usize;
     let diameter = number("diameter_m")?;
-    let bursts = read_bursts(&args.dir.join("bursts.csv"))?;
+    let bursts_path = args.dir.join("bursts.csv");
+    let bursts = read_bursts(&bursts_path)?;
+    check_bursts(&bursts, &summary, beams, &bursts_path)?;
     let masses = read_fragment_masses(&args.dir.join("fragments.csv"))?;
     let params = crackle::experiment::stats_params(&config, beams, diameter);
     let stats = crackling_stats(&bursts, &masses, &params);

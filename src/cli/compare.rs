@@ -56,8 +56,8 @@ pub fn run(args: CompareArgs) -> Result<()> {
             );
         }
     }
-    let a = Recording::open(&args.a)?;
-    let b = Recording::open(&args.b)?;
+    let a = Recording::open_complete(&args.a)?;
+    let b = Recording::open_complete(&args.b)?;
     let c = compare(digest(&a)?, digest(&b)?, tol);
     if args.json {
         println!("{}", serde_json::to_string_pretty(&c)?);

@@ -332,7 +332,7 @@ fn run_sample(job: &Job, options: &SampleOptions) -> Result<String> {
         label: sample_dir_name(0),
         checkpoints: false,
     };
-    let (s, divergence) = compress(
+    let outcome = compress(
         &config,
         &packing,
         compression,
@@ -341,9 +341,10 @@ fn run_sample(job: &Job, options: &SampleOptions) -> Result<String> {
         &run_options,
         &mut Silent,
     )?;
-    if let Some(d) = divergence {
+    if let Some(d) = outcome.divergence {
         return Err(crackle::Error::Diverged(d.to_string()).into());
     }
+    let s = outcome.summary;
     write_json(
         &dir.join(DONE),
         &Done {

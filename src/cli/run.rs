@@ -16,7 +16,8 @@ use crackle::compression::{
 use crackle::engine::BeamBreak;
 use crackle::experiment::Summary;
 use crackle::implicit::{ExplicitProbe, ImplicitCheck};
-use crackle::io::{prepare_out_dir, read_packing, write_atomic, write_json, write_run};
+use crackle::io::{read_packing, write_atomic, write_json, write_run};
+use crackle::outdir;
 use crackle::progress::Progress;
 use crackle::sample::Packing;
 use crackle::sample::sediment;
@@ -44,22 +45,20 @@ pub struct SinkArgs {
 }
 
 impl SinkArgs {
-    /// The recording stream with every sink asked for, or `None` if there is none.
-    pub(super) fn open(
-        &self,
-        dir: &Path,
-        default: Option<&Path>,
-    ) -> Result<Option<rerun::RecordingStream>> {
+    /// The recording file asked for: `--save FILE`, else `default`; `None` with
+    /// `--no-recording`.
+    fn file(&self, default: &Path) -> Option<PathBuf> {
+        (!self.no_recording).then(|| self.save.clone().unwrap_or_else(|| default.to_path_buf()))
+    }
+
+    /// The recording stream with every sink asked for (the file sink writing to `file`), or
+    /// `None` if there is none.
+    pub(super) fn open(&self, file: Option<&Path>) -> Result<Option<rerun::RecordingStream>> {
         use rerun::sink::{FileSink, GrpcSink, LogSink};
         let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        if !self.no_recording {
-            let path = self
-                .save
-                .clone()
-                .or_else(|| default.map(Path::to_path_buf))
-                .unwrap_or_else(|| dir.join("run.rrd"));
-            let sink = FileSink::new(&path).map_err(|e| crackle::Error::Io {
-                path: path.clone(),
+        if let Some(path) = file {
+            let sink = FileSink::new(path).map_err(|e| crackle::Error::Io {
+                path: path.to_path_buf(),
                 message: format!("cannot start the recording: {e}"),
             })?;
             sinks.push(Box::new(sink));
@@ -93,8 +92,9 @@ pub struct RunArgs {
     /// Compress the sample saved in DIR (by `crackle sample`) instead of making one.
     #[arg(long, value_name = "DIR")]
     sample: Option<PathBuf>,
-    /// Output directory (created if missing). Default `out/run`; with `--resume`, the run's
-    /// own directory.
+    /// Output directory (created if missing; one that holds a run needs --force). Default
+    /// `out/run`; with `--resume`, the run's own directory. The run is written beside it, in
+    /// DIR.partial, and moved into DIR when it has finished.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     #[command(flatten)]
@@ -109,6 +109,10 @@ pub struct RunArgs {
     /// settings and the sample come from the checkpoint.
     #[arg(long, value_name = "DIR", conflicts_with_all = ["sample", "preset", "config", "seed"])]
     resume: Option<PathBuf>,
+    /// Replace the run already in --out (all of its files, once this run has finished), or
+    /// the file of --save.
+    #[arg(long)]
+    force: bool,
     /// No progress output.
     #[arg(long, short)]
     quiet: bool,
@@ -130,29 +134,26 @@ pub fn run(args: RunArgs) -> Result<()> {
         return resume(&args, dir);
     }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out/run"));
-    let args = RunArgs {
-        out: Some(out.clone()),
-        ..args
-    };
     let config = args.common.resolve()?;
-    let existed = out.exists();
-    prepare_out_dir(&out)?;
+    // Nothing of an earlier run is touched unless asked, and then only once this one is done.
+    outdir::check_target(&out, args.force)?;
+    let save = args.sinks.save.clone();
+    if let Some(file) = save.as_ref().filter(|f| f.exists() && !args.force) {
+        return Err(crackle::Error::Setup(format!(
+            "--save {}: the file exists: pass --force to replace it, or name another file",
+            file.display()
+        ))
+        .into());
+    }
     let started = Instant::now();
     let mut reporter = Reporter::new(args.quiet);
     let packing = match &args.sample {
         Some(dir) => read_packing(dir)?,
         None => sediment(&config, &mut reporter).0,
     };
-    let compression = match crackle::experiment::prepare(&packing, &config) {
-        Ok(c) => c,
-        Err(e) => {
-            // Bad input leaves nothing behind: not even the directory made for it.
-            if !existed {
-                let _ = std::fs::remove_dir(&out);
-            }
-            return Err(e.into());
-        }
-    };
+    // Bad input stops here, before any directory is made for the run.
+    let compression = crackle::experiment::prepare(&packing, &config)?;
+    let stage = outdir::make_staging(&out, args.force)?;
     let options = RunOptions {
         frames: args.frames,
         elastic_check: !args.no_elastic_check,
@@ -160,33 +161,125 @@ pub fn run(args: RunArgs) -> Result<()> {
         label: "run".into(),
         checkpoints: true,
     };
-    let rec = args.sinks.open(&out, None)?;
-    let (s, divergence) = compress(
+    // A recording named by --save is written beside its name and renamed with the run.
+    let file = args
+        .sinks
+        .file(&stage.join("run.rrd"))
+        .map(|f| match &save {
+            Some(_) => partial_name(&f),
+            None => f,
+        });
+    let rec = args.sinks.open(file.as_deref())?;
+    let outcome = compress(
         &config,
         &packing,
         compression,
-        &out,
+        &stage,
         rec,
         &options,
         &mut reporter,
-    )?;
-    if !args.quiet {
-        eprintln!(
-            "run: {}; {:.1} s -> {}",
-            s.line(),
-            started.elapsed().as_secs_f64(),
-            out.display()
-        );
-    }
-    if let Some(d) = divergence {
+    )
+    .map_err(|e| left_in(e, &stage, &out))?;
+    finish(
+        &outcome,
+        &stage,
+        started,
+        args.quiet,
+        save.as_deref(),
+        file.as_deref(),
+    )
+}
+
+/// Says, after an error, where the run's partial output is and that `out` was not touched.
+fn left_in(e: anyhow::Error, stage: &Path, out: &Path) -> anyhow::Error {
+    e.context(format!(
+        "the partial output is in {}, {} is as it was",
+        stage.display(),
+        out.display()
+    ))
+}
+
+/// `FILE` → `FILE.partial` (where a recording named by --save is written until the run ends).
+fn partial_name(file: &Path) -> PathBuf {
+    let mut name = file.file_name().unwrap_or_default().to_os_string();
+    name.push(".partial");
+    file.with_file_name(name)
+}
+
+/// After a run staged in `stage`: moves a finished or interrupted run into place (and the
+/// --save recording to its name), or leaves a diverged one where it is; says which.
+fn finish(
+    outcome: &Outcome,
+    stage: &Path,
+    started: Instant,
+    quiet: bool,
+    save: Option<&Path>,
+    file: Option<&Path>,
+) -> Result<()> {
+    if let Some(d) = &outcome.divergence {
+        let target = outdir::staging_of(stage)?.map(|n| n.target);
         return Err(crackle::Error::Diverged(format!(
-            "{d}; the tables up to step {} are in {}",
+            "{d}; the tables up to step {} are in {}{}",
             d.step,
-            out.display()
+            stage.display(),
+            target.map_or(String::new(), |t| format!(", {} is as it was", t.display()))
         ))
         .into());
     }
+    if let Some(file) = file {
+        // The recording is streamed: a full disk shows only in what reached the file.
+        crackle::telemetry::read::Recording::open_complete(file).map_err(|e| {
+            let target = outdir::staging_of(stage).ok().flatten().map(|n| n.target);
+            anyhow::anyhow!(
+                "{e}; the run's output is in {}{}",
+                stage.display(),
+                target.map_or(String::new(), |t| format!(", {} is as it was", t.display()))
+            )
+        })?;
+    }
+    let dir = outdir::promote(stage)?;
+    if let (Some(save), Some(file)) = (save, file) {
+        std::fs::rename(file, save).map_err(|e| crackle::Error::Io {
+            path: save.to_path_buf(),
+            message: format!(
+                "cannot move the recording into place from {}: {e}",
+                file.display()
+            ),
+        })?;
+    }
+    if let Some(step) = outcome.interrupted_at {
+        return Err(interrupted(step, &dir));
+    }
+    if !quiet {
+        eprintln!(
+            "run: {}; {:.1} s -> {}",
+            outcome.summary.line(),
+            started.elapsed().as_secs_f64(),
+            dir.display()
+        );
+    }
     Ok(())
+}
+
+/// The error of a run stopped by a signal at `step`, its files and checkpoint in `dir`.
+fn interrupted(step: u64, dir: &Path) -> anyhow::Error {
+    crackle::Error::Interrupted(format!(
+        "interrupted at step {step}: the tables, the recording and {} hold everything so far; \
+         continue with `crackle run --resume {}`",
+        checkpoint_path(dir).display(),
+        dir.display()
+    ))
+    .into()
+}
+
+/// How a run handed to [`compress`] ended (its errors apart).
+pub(super) struct Outcome {
+    /// The run's summary.
+    pub summary: Summary,
+    /// Where the numerics blew up, if they did (the outputs hold everything before).
+    pub divergence: Option<Divergence>,
+    /// The step at which a signal stopped it (its checkpoint is written), if one did.
+    pub interrupted_at: Option<u64>,
 }
 
 /// How [`compress`] runs.
@@ -206,7 +299,7 @@ pub(super) struct RunOptions {
 
 /// The checkpoint file of a run directory.
 pub(super) fn checkpoint_path(dir: &Path) -> PathBuf {
-    dir.join("checkpoint.bin")
+    dir.join(outdir::CHECKPOINT)
 }
 
 /// Writes the checkpoint of `c` (the sample `packing`, settings `config`) to `path`.
@@ -264,8 +357,9 @@ impl Observer for Guard<'_> {
 
 /// Compresses `packing` (set up as `compression`) with `config`: the implicit check, the
 /// recording to `rec` with the default blueprint, the run, and every table, `summary.json`
-/// and `elastic_check.json` into `out`. Returns the summary, and the diagnostic if the
-/// numerics blew up (the outputs then hold everything up to that step).
+/// and `elastic_check.json` into `out`. Returns how the run ended: the summary, the
+/// diagnostic if the numerics blew up (the outputs then hold everything up to that step), the
+/// step of an interruption (the checkpoint then written).
 pub(super) fn compress(
     config: &Config,
     packing: &Packing,
@@ -274,7 +368,7 @@ pub(super) fn compress(
     rec: Option<rerun::RecordingStream>,
     options: &RunOptions,
     reporter: &mut dyn Progress,
-) -> Result<(Summary, Option<Divergence>)> {
+) -> Result<Outcome> {
     let label = &options.label;
     if !options.quiet {
         eprintln!(
@@ -368,17 +462,11 @@ pub(super) fn compress(
     if let Some(t) = telemetry.as_mut() {
         t.finish(&c, &result)?;
     }
-    if interrupted && options.checkpoints {
-        return Err(crackle::Error::Interrupted(format!(
-            "interrupted at step {}: the tables, the recording and {} hold everything so far; \
-             continue with `crackle run --resume {}`",
-            c.step_count(),
-            checkpoint_path(out).display(),
-            out.display()
-        ))
-        .into());
-    }
-    Ok((result.summary, c.divergence.clone()))
+    Ok(Outcome {
+        summary: result.summary,
+        divergence: c.divergence.clone(),
+        interrupted_at: (interrupted && options.checkpoints).then(|| c.step_count()),
+    })
 }
 
 /// Whether `a` and `b` name the same directory (`b` exists; `a` need not).
@@ -424,9 +512,15 @@ fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
         );
     }
     // The recording of the rest goes next to the first part, which stays as it was.
-    let rec = args
-        .sinks
-        .open(dir, Some(&dir.join(format!("run.from-{step}.rrd"))))?;
+    let file = args.sinks.file(&dir.join(format!("run.from-{step}.rrd")));
+    if let Some(f) = file.as_ref().filter(|f| f.exists() && !args.force) {
+        return Err(crackle::Error::Setup(format!(
+            "{}: the file exists: pass --force to replace it, or name another with --save",
+            f.display()
+        ))
+        .into());
+    }
+    let rec = args.sinks.open(file.as_deref())?;
     let options = RunOptions {
         frames: args.frames,
         // The check needs the run from its start; elastic_check.json of the first part stays.
@@ -435,17 +529,24 @@ fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
         label: "run".into(),
         checkpoints: true,
     };
-    let (s, divergence) = compress(&config, &ckpt.packing, c, dir, rec, &options, &mut reporter)?;
+    let outcome = compress(&config, &ckpt.packing, c, dir, rec, &options, &mut reporter)?;
+    if outdir::staging_of(dir)?.is_some() {
+        // A run killed while staging: it ends where it was asked to.
+        return finish(&outcome, dir, started, args.quiet, None, file.as_deref());
+    }
+    if let Some(d) = outcome.divergence {
+        return Err(crackle::Error::Diverged(d.to_string()).into());
+    }
+    if let Some(step) = outcome.interrupted_at {
+        return Err(interrupted(step, dir));
+    }
     if !args.quiet {
         eprintln!(
             "run: {}; {:.1} s -> {}",
-            s.line(),
+            outcome.summary.line(),
             started.elapsed().as_secs_f64(),
             dir.display()
         );
-    }
-    if let Some(d) = divergence {
-        return Err(crackle::Error::Diverged(d.to_string()).into());
     }
     Ok(())
 }

@@ -532,7 +532,7 @@ impl Telemetry {
                 .log("stats/xi_all", &rerun::Scalars::new([s.stats.xi_all]))?;
         }
         self.rec.log(
-            "summary",
+            read::SUMMARY,
             &rerun::TextDocument::from_markdown(summary_markdown(s)),
         )?;
         // A flush that fails leaves what was written so far; the tables are already complete.

@@ -13,6 +13,9 @@ use rerun::dataframe::external::re_chunk_store::ChunkStore;
 
 use crate::Error;
 
+/// The entity a run logs last: a recording without it was cut short.
+pub const SUMMARY: &str = "/summary";
+
 /// A recording (or blueprint) file, loaded.
 pub struct Recording {
     path: PathBuf,
@@ -47,6 +50,23 @@ impl Recording {
                 .map(|(id, store)| (id.kind(), store))
                 .collect(),
         })
+    }
+
+    /// Loads `path` and checks that the recording is whole: it ends with the run's summary
+    /// (the last thing a run logs), so that one cut short — by a full disk, or a process
+    /// killed outright — is an error naming the file rather than a shorter run.
+    pub fn open_complete(path: &Path) -> Result<Self, Error> {
+        let rec = Self::open(path)?;
+        if !rec.entities().contains(SUMMARY) {
+            return Err(Error::Format {
+                path: path.to_path_buf(),
+                message: format!(
+                    "the recording is incomplete: it ends before the run's summary ({SUMMARY}); \
+                     it was cut short (a full disk, or a run killed outright)"
+                ),
+            });
+        }
+        Ok(rec)
     }
 
     /// The file it was read from.
