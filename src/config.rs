@@ -321,6 +321,11 @@ pub struct CompressionConfig {
     /// of its velocity (angular velocity). Dimensionless, [0, 1); default 0 (off). It drains
     /// kinetic energy without a viscosity, so that a slowly loaded sample stays quasi-static.
     pub local_damping: f64,
+    /// Local damping acts only while the stress is at least this fraction of the largest
+    /// stress so far, `σ ≥ f σ_c`: with `f` near 1 it holds the loading quasi-static up to
+    /// the peak and lets the failure after it run dynamically. Dimensionless, [0, 1];
+    /// default 0 (local damping, if any, always on).
+    pub local_damping_cutoff: f64,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
     /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
     pub contact_damping_dt: f64,
@@ -380,6 +385,7 @@ impl Default for CompressionConfig {
             beam_damping_rotation: true,
             beam_viscosity_dt: 0.0,
             local_damping: 0.0,
+            local_damping_cutoff: 0.0,
             contact_damping_dt: 2.0,
             tangential_law: TangentialLaw::Spring,
             tangential_viscosity: 0.1,
@@ -872,6 +878,15 @@ impl Config {
             1.0,
             false,
             "[0, 1)",
+        )?;
+        range(
+            "compression.local_damping_cutoff",
+            c.local_damping_cutoff,
+            0.0,
+            true,
+            1.0,
+            true,
+            "[0, 1]",
         )?;
         range(
             "compression.rolling_viscosity",

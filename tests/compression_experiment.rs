@@ -209,3 +209,50 @@ fn one_and_two_threads_give_identical_runs() {
     assert!(bits(a) == bits(b), "1 and 2 threads differ");
     assert_eq!(a.record.stop, b.record.stop);
 }
+
+/// `compression.local_damping_cutoff = f`: local damping acts while `σ ≥ f σ_c` and not after.
+/// Beside a run damped throughout, the run with a cutoff takes bit-identical steps up to the
+/// first step that begins with the stress below `f σ_c`, and differs from the next one on
+/// (the damping, which removes kinetic energy, is off); a cutoff never reached changes
+/// nothing.
+#[test]
+fn local_damping_lets_go_below_its_cutoff() {
+    let mut always = tiny_config(1);
+    always.compression.local_damping = 0.3;
+    // Long enough past the peak for the stress to fall.
+    always.compression.max_strain = 0.012;
+    let mut cut = always.clone();
+    cut.compression.local_damping_cutoff = 0.95;
+    let packing = tiny_packing();
+    let mut a = prepare(packing, &always).unwrap();
+    let mut b = prepare(packing, &cut).unwrap();
+    let mut let_go = None;
+    for step in 0..40_000u64 {
+        let below = b.stress() < 0.95 * b.peak.0;
+        a.step();
+        b.step();
+        match let_go {
+            None if below => let_go = Some(step),
+            None => assert_eq!(
+                a.engine.bodies.pos, b.engine.bodies.pos,
+                "step {step}: damped alike while σ ≥ f σ_c"
+            ),
+            Some(_) => {}
+        }
+        if let_go.is_some_and(|s| step > s + 20) {
+            break;
+        }
+    }
+    let s = let_go.expect("the stress fell below 0.95 σ_c");
+    assert!(s > 100, "not at the start ({s})");
+    assert_ne!(
+        a.engine.bodies.pos, b.engine.bodies.pos,
+        "undamped after step {s}"
+    );
+    assert!(
+        b.kinetic_energy() > a.kinetic_energy(),
+        "without the damping the failure keeps more kinetic energy: {} against {}",
+        b.kinetic_energy(),
+        a.kinetic_energy()
+    );
+}

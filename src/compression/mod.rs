@@ -182,6 +182,9 @@ pub struct Compression {
     /// Largest stress so far, Pa, and the step it was reached at.
     pub peak: (f64, u64),
     stop_fraction: f64,
+    /// Local damping `α` of the configuration, and the fraction of `σ_c` below which it is
+    /// off (`compression.local_damping_cutoff`).
+    local_damping: (f64, f64),
     post_peak_strain: f64,
     max_strain: f64,
     record_every: u64,
@@ -319,6 +322,7 @@ impl Compression {
             broken: 0,
             peak: (0.0, 0),
             stop_fraction: c.stop_stress_fraction,
+            local_damping: (c.local_damping, c.local_damping_cutoff),
             post_peak_strain: c.post_peak_strain,
             max_strain: c.max_strain,
             record_every: c.record_every,
@@ -429,6 +433,15 @@ impl Compression {
                     .set_prescribed_velocity(i as usize, Vector3::new(0.0, 0.0, -v));
             }
         }
+        // Local damping holds the loading quasi-static up to the failure; with a cutoff it lets
+        // go once the stress has fallen below that fraction of the peak, so that the failure
+        // itself runs dynamically. A function of the state alone: a resumed run does the same.
+        let (alpha, cutoff) = self.local_damping;
+        self.engine.params.local_damping = if cutoff == 0.0 || self.stress >= cutoff * self.peak.0 {
+            alpha
+        } else {
+            0.0
+        };
         let breaks = self.engine.step();
         self.broken += breaks.len();
         let force = self.top_force();
