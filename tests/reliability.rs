@@ -577,3 +577,40 @@ fn an_earlier_run_is_replaced_only_when_asked_and_then_whole() {
     std::fs::write(&cut, &rrd[..rrd.len() / 2]).unwrap();
     assert_exit_2(crackle().arg("compare").arg(&saved).arg(&cut), "incomplete");
 }
+
+/// A signal before the compression (here during sedimentation) ends the command at once with
+/// exit 130 and one line, writes nothing, and works even when the shell that started crackle
+/// ignored SIGINT (as a shell does for a job started in the background).
+#[test]
+fn a_signal_before_the_compression_exits_130_with_a_message() {
+    let dir = common::temp_dir("reliability-early-signal");
+    for (sig, ignored) in [("TERM", false), ("INT", true)] {
+        let out = dir.join(format!("sample-{sig}"));
+        let trap = if ignored { "trap '' INT; " } else { "" };
+        let script = format!(
+            "{trap}exec '{}' sample --quiet --preset paper --threads 1 --out '{}'",
+            env!("CARGO_BIN_EXE_crackle"),
+            out.display()
+        );
+        let child = Command::new("sh")
+            .args(["-c", &script])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // The paper's sample takes seconds to settle: the signal comes in the middle.
+        std::thread::sleep(Duration::from_millis(700));
+        assert!(
+            Command::new("kill")
+                .args([&format!("-{sig}"), &child.id().to_string()])
+                .status()
+                .unwrap()
+                .success()
+        );
+        let end = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&end.stderr);
+        assert_eq!(end.status.code(), Some(130), "SIG{sig}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(&format!("interrupted by SIG{sig}")), "{err}");
+        assert!(!out.join("packing.csv").exists());
+    }
+}

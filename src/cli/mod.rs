@@ -11,6 +11,7 @@ mod export;
 mod progress;
 mod run;
 mod sample;
+mod signals;
 mod sweep;
 mod versus;
 
@@ -170,6 +171,9 @@ struct ConfigArgs {
 
 /// Parses the command line and runs the command.
 pub fn main() -> Result<()> {
+    if let Err(e) = signals::install() {
+        eprintln!("crackle: warning: cannot watch for SIGINT and SIGTERM: {e}");
+    }
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(e) => {

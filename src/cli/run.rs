@@ -411,13 +411,11 @@ pub(super) fn compress(
         Some(t) => t,
         None => &mut no_observer,
     };
-    let signal = Arc::new(AtomicBool::new(false));
-    if options.checkpoints {
-        for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-            signal_hook::flag::register(sig, Arc::clone(&signal))
-                .map_err(|e| crackle::Error::Setup(format!("cannot watch for signals: {e}")))?;
-        }
-    }
+    // From here a signal stops the run at the end of a step, with its checkpoint.
+    let graceful = options.checkpoints.then(super::signals::Graceful::begin);
+    let signal = graceful
+        .as_ref()
+        .map_or_else(|| Arc::new(AtomicBool::new(false)), |g| g.flag());
     let mut guard = Guard {
         inner,
         signal,
