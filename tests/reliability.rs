@@ -614,3 +614,51 @@ fn a_signal_before_the_compression_exits_130_with_a_message() {
         assert!(!out.join("packing.csv").exists());
     }
 }
+
+/// A run interrupted and resumed ends with the implicit check compared against the whole
+/// curve, as a run never stopped: `elastic_check.json` does not keep the modulus of the
+/// partial curve it had at the interruption.
+#[test]
+fn the_elastic_check_of_a_resumed_run_is_that_of_the_whole_curve() {
+    let dir = common::temp_dir("reliability-check");
+    let cfg = config_file(&dir, TINY);
+    let command = |out: &Path| {
+        let mut c = crackle();
+        c.args(["run", "--quiet", "--no-recording", "--config"])
+            .arg(&cfg)
+            .arg("--out")
+            .arg(out);
+        c
+    };
+    let whole = dir.join("whole");
+    assert!(command(&whole).status().unwrap().success());
+    let out = dir.join("out");
+    let mut child = command(&out).spawn().unwrap();
+    wait_for(&dir.join("out.partial/checkpoint.bin"), &mut child);
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let read = |d: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("elastic_check.json")).unwrap())
+            .unwrap()
+    };
+    let partial = read(&out)["curve_modulus_pa"].as_f64().unwrap();
+    let expected = read(&whole)["curve_modulus_pa"].as_f64().unwrap();
+    assert_ne!(
+        partial, expected,
+        "the interruption came before the curve was whole"
+    );
+    let resumed = crackle()
+        .args(["run", "--quiet", "--resume"])
+        .arg(&out)
+        .status()
+        .unwrap();
+    assert!(resumed.success());
+    assert_eq!(read(&out)["curve_modulus_pa"].as_f64().unwrap(), expected);
+    assert_eq!(
+        read(&out)["curve_modulus_rel_diff"],
+        read(&whole)["curve_modulus_rel_diff"]
+    );
+}

@@ -467,6 +467,31 @@ pub(super) fn compress(
     })
 }
 
+/// The implicit check of the first part of a resumed run compares its modulus with the curve
+/// as far as that part went: set it to the whole curve's, `modulus_pa`.
+fn refresh_elastic_check(dir: &Path, modulus_pa: f64) -> Result<()> {
+    let path = dir.join("elastic_check.json");
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(());
+    };
+    let mut check: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| crackle::Error::Format {
+            path: path.clone(),
+            message: format!("not valid JSON: {e}"),
+        })?;
+    if let Some(implicit) = check.get("implicit_modulus_pa").and_then(|v| v.as_f64())
+        && let Some(map) = check.as_object_mut()
+    {
+        map.insert("curve_modulus_pa".into(), modulus_pa.into());
+        map.insert(
+            "curve_modulus_rel_diff".into(),
+            ((modulus_pa - implicit).abs() / implicit).into(),
+        );
+        write_json(&path, &check)?;
+    }
+    Ok(())
+}
+
 /// Whether `a` and `b` name the same directory (`b` exists; `a` need not).
 fn same_dir(a: &Path, b: &Path) -> bool {
     match (a.canonicalize(), b.canonicalize()) {
@@ -528,6 +553,7 @@ fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
         checkpoints: true,
     };
     let outcome = compress(&config, &ckpt.packing, c, dir, rec, &options, &mut reporter)?;
+    refresh_elastic_check(dir, outcome.summary.youngs_modulus_pa)?;
     if outdir::staging_of(dir)?.is_some() {
         // A run killed while staging: it ends where it was asked to.
         return finish(&outcome, dir, started, args.quiet, None, file.as_deref());
