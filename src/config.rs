@@ -600,7 +600,17 @@ impl Config {
             });
         }
         let s = &self.sample;
-        positive("sample.r_min_m", s.r_min_m)?;
+        // From fine silt to boulders: outside, the sedimentation's gravity and the time step
+        // leave the range where the float arithmetic of a run is meaningful.
+        range(
+            "sample.r_min_m",
+            s.r_min_m,
+            1e-7,
+            true,
+            1.0,
+            true,
+            "[1e-7, 1] m",
+        )?;
         range(
             "sample.radius_ratio",
             s.radius_ratio,
@@ -819,11 +829,11 @@ impl Config {
         range(
             "compression.strain_per_step",
             c.strain_per_step,
-            0.0,
-            false,
+            1e-11,
+            true,
             1e-3,
             true,
-            "(0, 1e-3]",
+            "[1e-11, 1e-3]",
         )?;
         range(
             "compression.layer_thickness_rmax",
@@ -1020,13 +1030,26 @@ impl Config {
         range(
             "bursts.strain_bin",
             b.strain_bin,
-            0.0,
-            false,
+            1e-6,
+            true,
             1.0,
             true,
-            "(0, 1]",
+            "[1e-6, 1]",
         )?;
         at_least("bursts.moving_average", b.moving_average as u64, 1)?;
+        // Scales that keep a run finite: at most 10⁹ steps to max_strain (strain bins of at
+        // least 1e-6 keep their number below 10⁶ within max_strain ≤ 0.5).
+        let c = &self.compression;
+        if c.max_strain / c.strain_per_step > MAX_STEPS {
+            return Err(ConfigError::Invalid {
+                param: "compression.strain_per_step".into(),
+                value: c.strain_per_step.to_string(),
+                allowed: format!(
+                    "≥ compression.max_strain / 1e9 = {:e} (at most 10⁹ steps to max_strain)",
+                    c.max_strain / MAX_STEPS
+                ),
+            });
+        }
         if self.threads > 1024 {
             return Err(ConfigError::Invalid {
                 param: "threads".into(),
@@ -1042,6 +1065,9 @@ impl Config {
         toml::to_string_pretty(self).expect("a Config serialises to TOML")
     }
 }
+
+/// The most steps a run may take to `compression.max_strain`.
+const MAX_STEPS: f64 = 1e9;
 
 /// Rejects keys of `file` that the configuration does not have, and values whose type differs
 /// from the parameter's, naming the full key (`sample.sigma_r`).

@@ -16,6 +16,18 @@ fn out_of_range_values_name_the_parameter() {
     let cases = [
         ("[sample]\nr_min_m = -1e-5", "sample.r_min_m"),
         ("[sample]\nr_min_m = 0.0", "sample.r_min_m"),
+        // Scales that end in a divergence or a run that never ends.
+        ("[sample]\nr_min_m = 1e300", "sample.r_min_m"),
+        ("[sample]\nr_min_m = 1e-300", "sample.r_min_m"),
+        (
+            "[compression]\nstrain_per_step = 1e-300",
+            "compression.strain_per_step",
+        ),
+        (
+            "[compression]\nstrain_per_step = 1e-10\nmax_strain = 0.5",
+            "at most 10⁹ steps",
+        ),
+        ("[bursts]\nstrain_bin = 1e-12", "bursts.strain_bin"),
         ("[sample]\nradius_ratio = 1.0", "sample.radius_ratio"),
         ("[sample]\nradius_ratio = 0.5", "sample.radius_ratio"),
         ("[sample]\nsigma_r = 0.0", "sample.sigma_r"),

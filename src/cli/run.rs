@@ -99,8 +99,9 @@ pub struct RunArgs {
     out: Option<PathBuf>,
     #[command(flatten)]
     sinks: SinkArgs,
-    /// Particle frames in the recording over a run to `compression.max_strain`.
-    #[arg(long, default_value_t = 300)]
+    /// Particle frames in the recording over a run to `compression.max_strain`, at most
+    /// 100 000.
+    #[arg(long, default_value_t = 300, value_parser = clap::value_parser!(u64).range(0..=100_000))]
     frames: u64,
     /// Skip the implicit elastic check (DIR/elastic_check.json; see `crackle check-elastic`).
     #[arg(long)]

@@ -43,8 +43,8 @@ pub struct SweepArgs {
     /// Do not write each sample's recording.
     #[arg(long)]
     no_recording: bool,
-    /// Particle frames in each sample's recording.
-    #[arg(long, default_value_t = 100)]
+    /// Particle frames in each sample's recording, at most 100 000.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(0..=100_000))]
     frames: u64,
     /// Skip the implicit elastic check of each sample.
     #[arg(long)]
