@@ -462,7 +462,7 @@ impl Config {
                 text.parse()
                     .map_err(|e: toml::de::Error| ConfigError::Parse {
                         file: source.to_string(),
-                        message: one_line(e.message()),
+                        message: parse_message(&e, text),
                     })?
             }
             None => toml::Table::new(),
@@ -486,6 +486,7 @@ impl Config {
         };
         let source = file.map(|f| f.0).unwrap_or("defaults");
         check_keys(source, "", &merged, &table)?;
+        let given = table.clone();
         merge(&mut merged, table);
         let mut config: Config =
             toml::Value::Table(merged)
@@ -501,7 +502,10 @@ impl Config {
         if let Some(threads) = cli.threads {
             config.threads = threads;
         }
-        config.validate()?;
+        // A value out of range that the file gave: say which file.
+        config
+            .validate()
+            .map_err(|e| in_file(e, file.map(|_| (source, &given))))?;
         Ok(config)
     }
 
@@ -526,6 +530,7 @@ impl Config {
             _ => unreachable!("a Config serialises to a TOML table"),
         };
         check_keys(source, "", &merged, &table)?;
+        let given = table.clone();
         merge(&mut merged, table);
         let mut config: Config =
             toml::Value::Table(merged)
@@ -535,7 +540,9 @@ impl Config {
                     message: one_line(e.message()),
                 })?;
         config.preset = self.preset;
-        config.validate()?;
+        config
+            .validate()
+            .map_err(|e| in_file(e, Some((source, &given))))?;
         Ok(config)
     }
 
@@ -552,7 +559,7 @@ impl Config {
                     text.parse()
                         .map_err(|e: toml::de::Error| ConfigError::Parse {
                             file: source.to_string(),
-                            message: one_line(e.message()),
+                            message: parse_message(&e, text),
                         })?;
                 self.with_table(source, table)?
             }
@@ -1043,7 +1050,7 @@ impl Config {
         if c.max_strain / c.strain_per_step > MAX_STEPS {
             return Err(ConfigError::Invalid {
                 param: "compression.strain_per_step".into(),
-                value: c.strain_per_step.to_string(),
+                value: shown(c.strain_per_step),
                 allowed: format!(
                     "≥ compression.max_strain / 1e9 = {:e} (at most 10⁹ steps to max_strain)",
                     c.max_strain / MAX_STEPS
@@ -1092,12 +1099,27 @@ fn check_keys(
                 check_keys(source, &format!("{path}."), r, f)?
             }
             (toml::Value::Float(_), toml::Value::Integer(_)) => {}
-            (e, v) if e.type_str() == v.type_str() => {}
-            (e, v) => {
+            // Every integer parameter is a count, a seed or a number of steps.
+            (toml::Value::Integer(_), toml::Value::Integer(v)) if *v < 0 => {
                 return Err(ConfigError::WrongType {
                     file: source.to_string(),
                     key: path,
-                    expected: e.type_str().to_string(),
+                    expected: "an integer ≥ 0".into(),
+                    found: v.to_string(),
+                });
+            }
+            (e, v) if e.type_str() == v.type_str() => {}
+            (e, v) => {
+                let t = e.type_str();
+                let article = if t.starts_with(['a', 'e', 'i', 'o', 'u']) {
+                    "an"
+                } else {
+                    "a"
+                };
+                return Err(ConfigError::WrongType {
+                    file: source.to_string(),
+                    key: path,
+                    expected: format!("{article} {t}"),
                     found: v.to_string(),
                 });
             }
@@ -1118,6 +1140,16 @@ fn merge(base: &mut toml::Table, over: toml::Table) {
     }
 }
 
+/// A value as an error message shows it: plain when short, in exponent form when huge or tiny
+/// (never a 300-digit echo of `1e300`).
+fn shown(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e15).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        v.to_string()
+    }
+}
+
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
@@ -1128,7 +1160,7 @@ fn positive(param: &str, v: f64) -> Result<(), ConfigError> {
     } else {
         Err(ConfigError::Invalid {
             param: param.into(),
-            value: v.to_string(),
+            value: shown(v),
             allowed: "a finite number > 0".into(),
         })
     }
@@ -1163,9 +1195,63 @@ fn range(
     } else {
         Err(ConfigError::Invalid {
             param: param.into(),
-            value: v.to_string(),
+            value: shown(v),
             allowed: allowed.into(),
         })
+    }
+}
+
+/// A TOML parse error of `text` as one line naming the line and what is there (the parser's
+/// message alone, e.g. "duplicate key", names neither).
+fn parse_message(e: &toml::de::Error, text: &str) -> String {
+    let Some(span) = e.span().filter(|s| s.start <= text.len()) else {
+        return one_line(e.message());
+    };
+    let line = text[..span.start].matches('\n').count() + 1;
+    let what: String = text
+        .get(span.clone())
+        .unwrap_or("")
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+        .chars()
+        .take(60)
+        .collect();
+    if what.is_empty() {
+        format!("line {line}: {}", one_line(e.message()))
+    } else {
+        format!("line {line}: {} (`{what}`)", one_line(e.message()))
+    }
+}
+
+/// `e`, naming the file `source` when the parameter out of range was set in it (`given`).
+fn in_file(e: ConfigError, file: Option<(&str, &toml::Table)>) -> ConfigError {
+    match (e, file) {
+        (
+            ConfigError::Invalid {
+                param,
+                value,
+                allowed,
+            },
+            Some((source, given)),
+        ) if sets(given, &param) => ConfigError::InvalidIn {
+            file: source.to_string(),
+            param,
+            value,
+            allowed,
+        },
+        (e, _) => e,
+    }
+}
+
+/// Whether the dotted `key` (`material.friction`) is set in `table`.
+fn sets(table: &toml::Table, key: &str) -> bool {
+    match key.split_once('.') {
+        Some((head, rest)) => table
+            .get(head)
+            .and_then(|v| v.as_table())
+            .is_some_and(|t| sets(t, rest)),
+        None => table.contains_key(key),
     }
 }
 

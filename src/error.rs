@@ -26,14 +26,26 @@ pub enum ConfigError {
         /// The keys allowed at that level.
         known: String,
     },
+    /// A parameter given in a config file is outside its allowed range.
+    #[error("{file}: invalid value for `{param}`: {value} (allowed: {allowed})")]
+    InvalidIn {
+        /// The config file.
+        file: String,
+        /// Full key of the parameter.
+        param: String,
+        /// The value given.
+        value: String,
+        /// The allowed range, in words.
+        allowed: String,
+    },
     /// A value of the wrong type.
-    #[error("{file}: `{key}` must be a {expected}, found {found}")]
+    #[error("{file}: `{key}` must be {expected}, found {found}")]
     WrongType {
         /// The config file.
         file: String,
         /// Full key.
         key: String,
-        /// TOML type expected.
+        /// TOML type expected, with its article ("an integer").
         expected: String,
         /// What was found.
         found: String,
@@ -72,7 +84,7 @@ pub enum Error {
     },
     /// A packing that cannot be bonded (too few grains, duplicate centres).
     #[error("cannot bond the packing: {0}")]
-    Bonds(#[from] crate::bonds::delaunay::DelaunayError),
+    Bonds(crate::bonds::delaunay::DelaunayError),
     /// A sample that cannot be compressed as asked (e.g. no grain in a clamped layer).
     #[error("{0}")]
     Setup(String),
@@ -83,6 +95,14 @@ pub enum Error {
     /// checkpoint).
     #[error("{0}")]
     Interrupted(String),
+}
+
+// Not `#[from]`: that would make the Delaunay error the source as well, and a report of the
+// chain (`{:#}`) would print its message twice.
+impl From<crate::bonds::delaunay::DelaunayError> for Error {
+    fn from(e: crate::bonds::delaunay::DelaunayError) -> Self {
+        Error::Bonds(e)
+    }
 }
 
 impl Error {

@@ -86,3 +86,38 @@ fn integers_are_accepted_for_real_parameters() {
     .unwrap();
     assert_eq!(c.sample.radius_ratio, 10.0);
 }
+
+/// Each message names the file, the key and (for a parse error) the line, in plain words: a
+/// negative count names its key, a duplicate key its line, a huge value is not echoed in 300
+/// digits, a range error of a file's value names the file, and the article fits the type.
+#[test]
+fn messages_name_the_file_the_key_and_the_line() {
+    for (toml, expect) in [
+        ("seed = -1", "`seed` must be an integer ≥ 0, found -1"),
+        ("threads = -1", "`threads` must be an integer ≥ 0"),
+        (
+            "[compression]\ncheckpoint_every = -1",
+            "`compression.checkpoint_every` must be an integer ≥ 0",
+        ),
+        (
+            "[material]\nfriction = 0.5\nfriction = 0.6",
+            "bad.toml: line 3: duplicate key (`friction`)",
+        ),
+        (
+            "[material]\nfriction = 1e300",
+            "bad.toml: invalid value for `material.friction`: 1e300 (allowed",
+        ),
+        (
+            "[bursts]\nwindow = 2.5",
+            "`bursts.window` must be an integer, found 2.5",
+        ),
+        ("[bonds]\nbreaking = 3", "`bonds.breaking` must be a string"),
+    ] {
+        let e = error_of(toml);
+        assert!(
+            e.contains(expect),
+            "`{toml}` gave `{e}`, expected `{expect}`"
+        );
+        assert!(!e.contains('\n') && e.len() < 200, "{e}");
+    }
+}
