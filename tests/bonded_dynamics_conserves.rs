@@ -446,3 +446,73 @@ fn beam_viscosity_damps_as_kelvin_voigt() {
         );
     }
 }
+
+/// What sets the time step (`crackle timestep`): for one beam between two equal grains the
+/// channels' frequencies are the closed forms of two masses on a spring (`ω² = 2k/m`, the
+/// reduced mass `m/2`) with the beam's `k = E S / l0`, `12 E I / l0³`, `4 E I / l0` and
+/// `G I_t / l0`, `S = π R²/2` (paper: `1/S = 1/(π R_i²) + 1/(π R_j²)`), `I = S²/(4π)`,
+/// `I_t = 2I`; the engine's step is `0.1 · 2/ω` of the larger of the translational and
+/// rotational limits; and the free pair, set oscillating along the beam, swings with the
+/// axial frequency (half-periods timed from the zero crossings of the stretch rate).
+#[test]
+fn channel_frequencies_are_the_beams_closed_forms_and_the_axial_one_is_observed() {
+    use crackle::engine::timestep::channel_limits;
+    let (r, e_b, nu, rho) = (1e-5, 6e9, 0.2, 3000.0);
+    let pos = [Vector3::zeros(), Vector3::new(2.0 * r, 0.0, 0.0)];
+    let rad = [r, r];
+    let net = BeamNetwork::from_edges(&pos, &rad, &[(0, 1)], e_b, nu);
+    let bodies = Bodies::at_rest(&pos, &rad, rho);
+    let l0 = 2.0 * r;
+    let s = std::f64::consts::PI * r * r / 2.0;
+    let i_b = s * s / (4.0 * std::f64::consts::PI);
+    let g = e_b / (2.0 * (1.0 + nu));
+    let m = rho * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3);
+    let i_g = 0.4 * m * r * r;
+    let want = [
+        ("axial", (2.0 * e_b * s / l0 / m).sqrt()),
+        ("shear", (2.0 * 12.0 * e_b * i_b / l0.powi(3) / m).sqrt()),
+        ("bending", (2.0 * 4.0 * e_b * i_b / l0 / i_g).sqrt()),
+        ("torsion", (2.0 * g * 2.0 * i_b / l0 / i_g).sqrt()),
+        (
+            "rotation",
+            ((2.0 * 4.0 * e_b * i_b / l0 + 2.0 * g * 2.0 * i_b / l0) / i_g).sqrt(),
+        ),
+    ];
+    let limits = channel_limits(&bodies, &net);
+    for ((name, omega), l) in want.iter().zip(&limits) {
+        assert_eq!(*name, l.channel);
+        assert!(
+            (l.omega_max - omega).abs() < 1e-12 * omega,
+            "{name}: {} against {omega}",
+            l.omega_max
+        );
+        assert_eq!(l.radius_m, r);
+        assert_eq!(l.beams_within_half, 1);
+    }
+    let fastest = want[0].1.max(want[1].1).max(want[4].1);
+    let mut e = Engine::new(bodies, net, EngineParams::default());
+    assert!((e.dt - 0.1 * 2.0 / fastest).abs() < 1e-12 * e.dt);
+    // The free pair in axial oscillation.
+    let v = 1e-4;
+    e.set_velocity(0, Vector3::new(-v, 0.0, 0.0));
+    e.set_velocity(1, Vector3::new(v, 0.0, 0.0));
+    let mut crossings = Vec::new();
+    let mut last = 2.0 * v;
+    for n in 1..=4000u32 {
+        e.step();
+        let rate = e.velocity(1).x - e.velocity(0).x;
+        if rate.signum() != last.signum() {
+            // Linear interpolation of the crossing within the step.
+            crossings.push(f64::from(n) - 1.0 + last / (last - rate));
+        }
+        last = rate;
+    }
+    assert!(crossings.len() >= 6, "{} crossings", crossings.len());
+    let half = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let observed = std::f64::consts::PI / (half * e.dt);
+    assert!(
+        (observed - want[0].1).abs() < 2e-3 * want[0].1,
+        "observed {observed} rad/s against 2k/m: {}",
+        want[0].1
+    );
+}

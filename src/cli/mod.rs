@@ -13,6 +13,7 @@ mod run;
 mod sample;
 mod signals;
 mod sweep;
+mod timestep;
 mod versus;
 
 use std::path::{Path, PathBuf};
@@ -64,6 +65,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Write the bonded sample for LAMMPS (bpm/sphere data file) and ParaView (VTK).
     Export(export::ExportArgs),
+    /// What sets the time step: each beam channel's highest frequency and the grain size
+    /// that sets it, and the loading rate that follows.
+    Timestep(timestep::TimestepArgs),
     /// Print the resolved configuration as TOML (every parameter, usable with --config).
     Config(ConfigArgs),
 }
@@ -212,6 +216,7 @@ pub fn main() -> Result<()> {
         Command::Sweep(args) => sweep::run(args),
         Command::VersusPaper(args) => versus::run(args),
         Command::Export(args) => export::run(args),
+        Command::Timestep(args) => timestep::run(args),
         Command::Config(args) => {
             let config = args.common.resolve_unchecked()?;
             print!("{}", config.to_toml());

@@ -44,6 +44,7 @@ use crate::contacts::{
 use std::collections::HashSet;
 
 mod grains;
+pub mod timestep;
 mod wide;
 
 use wide::wide_fn;
@@ -290,24 +291,6 @@ struct GearScratch {
     old_w: Vec<Vector3<f64>>,
     forward: Vec<Vector3<f64>>,
     velocity: Vec<Vector3<f64>>,
-}
-
-/// Largest angular frequency of any beam channel over its grains.
-fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
-    (0..net.len())
-        .map(|k| {
-            let (a, b) = (net.a[k] as usize, net.b[k] as usize);
-            let s = &net.section[k];
-            let m = bodies.mass[a].min(bodies.mass[b]);
-            let i = bodies.inertia[a].min(bodies.inertia[b]);
-            let l = s.l0;
-            let ei = s.youngs * s.inertia;
-            // Each end against a fixed other end: axial, transverse, bending and torsion.
-            let translation = (2.0 * s.axial_stiffness()).max(2.0 * 12.0 * ei / l.powi(3)) / m;
-            let rotation = (2.0 * 4.0 * ei / l + 2.0 * s.torsion_stiffness()) / i;
-            translation.max(rotation).sqrt()
-        })
-        .fold(0.0, f64::max)
 }
 
 /// A contact list with each pair's force on its first grain and moments on both grains.
@@ -886,7 +869,7 @@ impl Engine {
     /// An engine for `bodies` bonded by `net`.
     pub fn new(bodies: Bodies, net: BeamNetwork, params: EngineParams) -> Self {
         let n = bodies.len();
-        let omega = max_frequency(&bodies, &net);
+        let omega = timestep::max_frequency(&bodies, &net);
         let dt = if omega > 0.0 {
             params.dt_fraction * 2.0 / omega
         } else {
