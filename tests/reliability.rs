@@ -450,10 +450,20 @@ fn readers_never_panic_on_garbage() {
         std::fs::write(scratch.join("fragments.csv"), mutate(&fragments, &mut rng)).unwrap();
         let _ = crackle::io::read_fragment_masses(&scratch.join("fragments.csv"));
     }
-    for _ in 0..12 {
-        // Truncations only: a recording cut short is still read as far as it goes.
-        let cut = rrd[..rng.random_range(0..=rrd.len())].to_vec();
-        std::fs::write(scratch.join("run.rrd"), cut).unwrap();
+    for i in 0..24 {
+        // Truncations (a recording cut short is still read as far as it goes) and flipped
+        // bytes (Rerun's decoder may panic on those: the reader turns that into an error).
+        let damaged = if i % 2 == 0 {
+            rrd[..rng.random_range(0..=rrd.len())].to_vec()
+        } else {
+            let mut b = rrd.clone();
+            for _ in 0..rng.random_range(1..4) {
+                let k = rng.random_range(0..b.len());
+                b[k] ^= 1 << rng.random_range(0..8);
+            }
+            b
+        };
+        std::fs::write(scratch.join("run.rrd"), damaged).unwrap();
         if let Ok(r) = crackle::telemetry::read::Recording::open(&scratch.join("run.rrd")) {
             let _ = crackle::telemetry::compare::digest(&r);
         }

@@ -30,13 +30,29 @@ impl Recording {
             path: path.to_path_buf(),
             message: format!("cannot open the recording: {e}"),
         })?;
-        let stores =
-            ChunkStore::from_rrd_reader(&ChunkStoreConfig::DEFAULT, &mut file).map_err(|e| {
-                Error::Format {
+        // Rerun's decoder can panic on a damaged file (a flipped byte in an Arrow buffer): that
+        // is a corrupt input, not a crash, and the panic's own report is kept off stderr.
+        let hook = std::panic::take_hook();
+        std::panic::set_hook(Box::new(|_| {}));
+        let decoded = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            ChunkStore::from_rrd_reader(&ChunkStoreConfig::DEFAULT, &mut file)
+        }));
+        std::panic::set_hook(hook);
+        let stores = match decoded {
+            Ok(Ok(stores)) => stores,
+            Ok(Err(e)) => {
+                return Err(Error::Format {
                     path: path.to_path_buf(),
                     message: format!("not a readable Rerun recording: {}", e.root_cause()),
-                }
-            })?;
+                });
+            }
+            Err(_) => {
+                return Err(Error::Format {
+                    path: path.to_path_buf(),
+                    message: "not a readable Rerun recording: its data is corrupt".into(),
+                });
+            }
+        };
         if stores.is_empty() {
             return Err(Error::Format {
                 path: path.to_path_buf(),
