@@ -124,6 +124,9 @@ pub struct SampleScalars {
     pub largest_fragment_mass_fraction: f64,
     /// Mass fraction of the second fragment.
     pub second_fragment_mass_fraction: f64,
+    /// Intact beams tying the largest fragment's two clamped layers together (NaN when the
+    /// sample has split).
+    pub largest_fragment_bridge_beams: f64,
     /// Band width, mean diameters.
     pub band_width_diameters: f64,
     /// Fraction of the broken beams inside the band's slab.
@@ -150,6 +153,7 @@ impl Default for SampleScalars {
             final_stress_pa: nan,
             largest_fragment_mass_fraction: nan,
             second_fragment_mass_fraction: nan,
+            largest_fragment_bridge_beams: nan,
             band_width_diameters: nan,
             band_localization: nan,
             band_slab_mass_fraction: nan,

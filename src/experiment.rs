@@ -114,6 +114,10 @@ pub struct Summary {
     pub largest_fragment_mass_fraction: f64,
     /// See `largest_fragment_mass_fraction`.
     pub second_fragment_mass_fraction: f64,
+    /// When the largest fragment holds grains of both clamped layers: the fewest of its intact
+    /// beams whose removal would part the layers (counted up to 1 000); `None` when it does
+    /// not (the sample has split). 1 means two pieces tied by one beam.
+    pub largest_fragment_bridge_beams: Option<usize>,
     /// Packing fraction of the sample in its cylinder.
     pub packing_fraction: f64,
     /// Rebuilds of the contact candidate list during the run.
@@ -400,6 +404,14 @@ pub fn analyze(
         single_grain_fragments: frags.list.iter().filter(|f| f.particles == 1).count(),
         largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),
         second_fragment_mass_fraction: frags.list.get(1).map_or(0.0, |f| f.mass_fraction),
+        largest_fragment_bridge_beams: crate::analysis::fragments::bridge_beams(
+            &e.net,
+            &frags.of_grain,
+            0,
+            &c.top,
+            &c.bottom,
+            1000,
+        ),
         packing_fraction,
         contact_rebuilds: e.contact_rebuilds(),
         diameter_m: c.diameter_m,

@@ -782,6 +782,7 @@ pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
                 final_stress_pa: opt("final_stress_pa"),
                 largest_fragment_mass_fraction: opt("largest_fragment_mass_fraction"),
                 second_fragment_mass_fraction: opt("second_fragment_mass_fraction"),
+                largest_fragment_bridge_beams: opt("largest_fragment_bridge_beams"),
                 band_width_diameters: opt("band_width_diameters"),
                 band_localization: opt("band_localization"),
                 band_slab_mass_fraction: opt("band_slab_mass_fraction"),

@@ -305,6 +305,13 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         |s| s.scalars.band_slab_mass_fraction,
     );
     t.per_sample(
+        "bridge_beams",
+        "beams still tying one piece's two layers together (samples that did not split)",
+        "–",
+        None,
+        |s| s.scalars.largest_fragment_bridge_beams,
+    );
+    t.per_sample(
         "broken_fraction",
         "broken beams at the end (fraction)",
         "–",

@@ -40,6 +40,98 @@ pub struct Fragments {
     pub of_grain: Vec<usize>,
 }
 
+/// The fewest intact beams whose removal would separate, within fragment `fragment`, the
+/// grains of the top layer `top` from those of the bottom layer `bottom` (a unit-capacity
+/// max-flow between them, augmenting paths found breadth first), counted up to `cap`; `None`
+/// if the fragment does not hold grains of both layers. A sample whose largest fragment holds
+/// both layers by one beam has failed into two pieces that one beam still ties together: the
+/// paper's definition (clusters "still connected by at least one beam") counts them as one.
+pub fn bridge_beams(
+    net: &BeamNetwork,
+    of_grain: &[usize],
+    fragment: usize,
+    top: &[u32],
+    bottom: &[u32],
+    cap: usize,
+) -> Option<usize> {
+    let n = of_grain.len();
+    let inside = |i: u32| of_grain[i as usize] == fragment;
+    if !top.iter().any(|&i| inside(i)) || !bottom.iter().any(|&i| inside(i)) {
+        return None;
+    }
+    // Nodes: the grains, a source (n) tied to the top grains, a sink (n + 1) to the bottom
+    // ones, with ample capacity; each intact beam inside the fragment two arcs of capacity 1.
+    let (source, sink) = (n, n + 1);
+    let mut arcs: Vec<(usize, usize, i64)> = Vec::new(); // (from, to, capacity)
+    let ample = i64::MAX / 4;
+    for &i in top.iter().filter(|&&i| inside(i)) {
+        arcs.push((source, i as usize, ample));
+    }
+    for &i in bottom.iter().filter(|&&i| inside(i)) {
+        arcs.push((i as usize, sink, ample));
+    }
+    for k in 0..net.len() {
+        let (a, b) = (net.a[k], net.b[k]);
+        if net.intact[k] && inside(a) && inside(b) {
+            arcs.push((a as usize, b as usize, 1));
+        }
+    }
+    // Residual graph in CSR form: arc 2j is arcs[j], arc 2j + 1 its reverse.
+    let mut cap_of = Vec::with_capacity(2 * arcs.len());
+    let mut head = Vec::with_capacity(2 * arcs.len());
+    let mut start = vec![0usize; n + 3];
+    for &(u, v, c) in &arcs {
+        start[u + 1] += 1;
+        start[v + 1] += 1;
+        // An undirected beam carries flow either way: its reverse arc has capacity 1 too.
+        cap_of.extend([c, if c == 1 { 1 } else { 0 }]);
+        head.extend([v, u]);
+    }
+    for i in 0..n + 2 {
+        start[i + 1] += start[i];
+    }
+    let mut order = vec![0usize; head.len()];
+    let mut fill = start.clone();
+    for (j, &(u, v, _)) in arcs.iter().enumerate() {
+        order[fill[u]] = 2 * j;
+        fill[u] += 1;
+        order[fill[v]] = 2 * j + 1;
+        fill[v] += 1;
+    }
+    let mut flow = 0;
+    let mut via = vec![usize::MAX; n + 2];
+    while flow < cap {
+        via.fill(usize::MAX);
+        let mut queue = std::collections::VecDeque::from([source]);
+        via[source] = usize::MAX - 1;
+        while let Some(u) = queue.pop_front() {
+            if u == sink {
+                break;
+            }
+            for &arc in &order[start[u]..start[u + 1]] {
+                let v = head[arc];
+                if cap_of[arc] > 0 && via[v] == usize::MAX {
+                    via[v] = arc;
+                    queue.push_back(v);
+                }
+            }
+        }
+        if via[sink] == usize::MAX {
+            break;
+        }
+        // Unit capacities on the beams: each path carries one.
+        let mut v = sink;
+        while v != source {
+            let arc = via[v];
+            cap_of[arc] -= 1;
+            cap_of[arc ^ 1] += 1;
+            v = head[arc ^ 1];
+        }
+        flow += 1;
+    }
+    Some(flow)
+}
+
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
         let p = parent[i as usize];
@@ -489,6 +581,50 @@ mod tests {
         assert_eq!(f.of_grain, vec![0, 0, 0, 1, 2, 3]);
         let total: f64 = f.list.iter().map(|x| x.mass_fraction).sum();
         assert!((total - 1.0).abs() < 1e-15);
+    }
+
+    /// Two blocks of a chain ladder tied by `k` beams: the bridge is `k`; a fragment holding
+    /// one layer only has none; the count stops at its cap.
+    #[test]
+    fn bridge_beams_count_the_fewest_beams_holding_the_layers_together() {
+        // Lower block grains 0..4 (bottom layer 0, 1), upper block 4..8 (top layer 6, 7),
+        // each block a complete graph; bridges between grain 2+j and 4+j.
+        let pos: Vec<Vector3<f64>> = (0..8).map(|i| Vector3::new(0.0, 0.0, i as f64)).collect();
+        let radii = vec![0.5; 8];
+        let mut edges = Vec::new();
+        for block in [0u32, 4] {
+            for i in block..block + 4 {
+                for j in i + 1..block + 4 {
+                    edges.push((i, j));
+                }
+            }
+        }
+        let blocks = edges.len();
+        for j in 0..2u32 {
+            edges.push((2 + j, 4 + j));
+        }
+        let mut net = BeamNetwork::from_edges(&pos, &radii, &edges, 1e9, 0.2);
+        let mass = vec![1.0; 8];
+        let (top, bottom) = ([6u32, 7], [0u32, 1]);
+        let f = fragments(&net, &mass, &pos);
+        assert_eq!(
+            bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 64),
+            Some(2)
+        );
+        assert_eq!(
+            bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 1),
+            Some(1)
+        );
+        net.intact[blocks] = false;
+        let f = fragments(&net, &mass, &pos);
+        assert_eq!(
+            bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 64),
+            Some(1)
+        );
+        net.intact[blocks + 1] = false;
+        let f = fragments(&net, &mass, &pos);
+        assert_eq!(f.list.len(), 2);
+        assert_eq!(bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 64), None);
     }
 
     /// A cylinder of grains (radius 10, height 46) on a lattice of spacing 0.5 jittered by
