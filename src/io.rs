@@ -461,6 +461,8 @@ pub struct GrainTable {
     pub radii: Vec<f64>,
     /// Fragment of each grain at the end (ids of fragments.csv).
     pub fragment: Vec<usize>,
+    /// Role of each grain in the loading.
+    pub role: Vec<crate::compression::Role>,
 }
 
 /// Reads `grains.csv`.
@@ -470,6 +472,7 @@ pub fn read_grains(path: &Path) -> Result<GrainTable> {
         positions: Vec::with_capacity(rows.len()),
         radii: Vec::with_capacity(rows.len()),
         fragment: Vec::with_capacity(rows.len()),
+        role: Vec::with_capacity(rows.len()),
     };
     for (i, r) in rows.iter().enumerate() {
         let f = |c: &str| field::<f64>(path, GRAINS_HEADER, r, i + 2, c);
@@ -477,6 +480,21 @@ pub fn read_grains(path: &Path) -> Result<GrainTable> {
         t.radii.push(f("radius")?);
         t.fragment
             .push(field::<usize>(path, GRAINS_HEADER, r, i + 2, "fragment")?);
+        let role = field::<String>(path, GRAINS_HEADER, r, i + 2, "role")?;
+        t.role.push(match role.as_str() {
+            "free" => crate::compression::Role::Free,
+            "bottom" => crate::compression::Role::Bottom,
+            "top" => crate::compression::Role::Top,
+            other => {
+                return Err(Error::Format {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "line {}: column `role`: expected free, bottom or top, found `{other}`",
+                        i + 2
+                    ),
+                });
+            }
+        });
     }
     Ok(t)
 }

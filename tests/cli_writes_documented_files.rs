@@ -404,6 +404,7 @@ fn run_writes_the_documented_files() {
         "tau_fragments",
         "d2_windows",
         "peak_stress_pa",
+        "largest_fragment_bridge_beams",
     ] {
         assert_eq!(
             before[key], after[key],

@@ -672,3 +672,37 @@ fn the_elastic_check_of_a_resumed_run_is_that_of_the_whole_curve() {
         read(&whole)["curve_modulus_rel_diff"]
     );
 }
+
+/// `largest_fragment_bridge_beams`: a run stopped before its failure (the tiny run ends at
+/// ε = 0.015, just before the drop) still holds its two clamped layers together by many
+/// intact beams; `crackle analyze`, which rebuilds the network from grains.csv and breaks.csv,
+/// finds the same count as the run did from its live network.
+#[test]
+fn analyze_finds_the_bridge_the_run_found() {
+    let (cfg, _) = reference();
+    let dir = common::temp_dir("reliability-bridge");
+    let out = dir.join("run");
+    assert!(run_command(cfg, &out).status().unwrap().success());
+    let read = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let run = read()["largest_fragment_bridge_beams"].as_u64();
+    let beams = read()["beams"].as_u64().unwrap();
+    let bridge = run.expect("the unfailed sample holds both layers");
+    assert!(bridge > 10 && bridge < beams, "{bridge} of {beams} beams");
+    let mut blank = read();
+    blank["largest_fragment_bridge_beams"] = serde_json::Value::Null;
+    std::fs::write(out.join("summary.json"), blank.to_string()).unwrap();
+    assert!(
+        crackle()
+            .args(["analyze", "--quiet"])
+            .arg(&out)
+            .status()
+            .unwrap()
+            .success()
+    );
+    assert_eq!(
+        read()["largest_fragment_bridge_beams"].as_u64(),
+        Some(bridge)
+    );
+}

@@ -56,6 +56,66 @@ fn band_of(
     Ok(damage_band(&frags, &g.positions, &mass, &g.radii))
 }
 
+/// The fewest intact beams tying the largest fragment's two clamped layers together (see
+/// `largest_fragment_bridge_beams`), from the run's network rebuilt from `grains.csv` with the
+/// run's `[bonds]` — the same bits as the run's, checked: as many beams as the summary says,
+/// and every broken pair of breaks.csv one of them. `Some(None)` when the sample has split;
+/// `None` (the key left as it is) when the network cannot be rebuilt to match.
+fn bridge_of(
+    g: &crackle::io::GrainTable,
+    broken: &[(usize, usize)],
+    config: &crackle::Config,
+    beams: usize,
+    dir: &std::path::Path,
+) -> Option<Option<usize>> {
+    use crackle::compression::Role;
+    let packing = crackle::sample::Packing {
+        positions: g.positions.clone(),
+        radii: g.radii.clone(),
+        diameter_m: 0.0,
+        height_m: 0.0,
+        r_min_m: config.sample.r_min_m,
+    };
+    let mut net = crackle::bonds::network::BeamNetwork::for_packing(
+        &packing,
+        &config.material,
+        &config.bonds,
+    )
+    .ok()?;
+    let index: std::collections::HashMap<(u32, u32), usize> = (0..net.len())
+        .map(|k| ((net.a[k].min(net.b[k]), net.a[k].max(net.b[k])), k))
+        .collect();
+    let mut matched = net.len() == beams;
+    for &(a, b) in broken {
+        let key = ((a.min(b)) as u32, (a.max(b)) as u32);
+        match index.get(&key) {
+            Some(&k) => net.intact[k] = false,
+            None => matched = false,
+        }
+    }
+    if !matched {
+        eprintln!(
+            "analyze: the network rebuilt from {} is not the run's: \
+             largest_fragment_bridge_beams left as it was",
+            dir.join("grains.csv").display()
+        );
+        return None;
+    }
+    let of_role = |r: Role| -> Vec<u32> {
+        (0..g.role.len() as u32)
+            .filter(|&i| g.role[i as usize] == r)
+            .collect()
+    };
+    Some(crackle::analysis::fragments::bridge_beams(
+        &net,
+        &g.fragment,
+        0,
+        &of_role(Role::Top),
+        &of_role(Role::Bottom),
+        1000,
+    ))
+}
+
 /// The settings of the run in `args.dir`: its `config.toml`, with `--config`, `--threads`
 /// laid over it; `--preset` and `--seed` would change what the run was and are refused.
 fn run_config(args: &AnalyzeArgs) -> Result<crackle::Config> {
@@ -205,6 +265,9 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
         let keys =
             crackle::experiment::BandSummary::of(band.as_ref(), &g.positions, &mass, &broken);
         fields.push(serde_json::to_value(keys).expect("band keys serialise"));
+        if let Some(bridge) = bridge_of(&g, &broken, &config, beams, &args.dir) {
+            fields.push(serde_json::json!({ "largest_fragment_bridge_beams": bridge }));
+        }
     }
     for value in fields {
         if let (Some(map), serde_json::Value::Object(new)) = (summary.as_object_mut(), value) {
