@@ -280,6 +280,10 @@ fn direction(theta: f64, phi: f64) -> Vector3<f64> {
     )
 }
 
+/// The least mass fraction of the second residue for a band to be measured between it and the
+/// first.
+pub const MIN_SECOND_RESIDUE: f64 = 0.05;
+
 /// The damage band as the slab between the two residues (the two largest fragments), at the
 /// grains' initial positions `pos` (the reassembled sample of the paper's Fig. 4), with masses
 /// `mass` and radii `radius`.
@@ -292,8 +296,9 @@ fn direction(theta: f64, phi: f64) -> Vector3<f64> {
 /// band's angle to the load axis is `asin |n_z|`. Across the plane, in bins of half a mean
 /// diameter, the band is where the grains outside the two residues hold at least half the
 /// mass, walking out from the middle of the gap; its width is the distance between the two
-/// crossings of one half (interpolated). `None` with fewer than two fragments, or a residue
-/// of fewer than ten grains.
+/// crossings of one half (interpolated). `None` with fewer than two fragments, a residue of
+/// fewer than ten grains, or a second residue lighter than [`MIN_SECOND_RESIDUE`] of the
+/// sample.
 pub fn damage_band(
     frags: &Fragments,
     pos: &[Vector3<f64>],
@@ -310,6 +315,15 @@ pub fn damage_band(
         (pick(0), pick(1))
     };
     if frags.list.len() < 2 || a.len() < 10 || b.len() < 10 {
+        return None;
+    }
+    // A crumb beside one residue is no band (its "plane" would be noise).
+    let total: f64 = mass.iter().sum();
+    let second: f64 = (0..pos.len())
+        .filter(|&i| frags.of_grain[i] == 1)
+        .map(|i| mass[i])
+        .sum();
+    if second < MIN_SECOND_RESIDUE * total {
         return None;
     }
     let mut buf = Vec::with_capacity(a.len().max(b.len()));
