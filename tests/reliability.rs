@@ -450,6 +450,12 @@ fn readers_never_panic_on_garbage() {
         std::fs::write(scratch.join("fragments.csv"), mutate(&fragments, &mut rng)).unwrap();
         let _ = crackle::io::read_fragment_masses(&scratch.join("fragments.csv"));
     }
+    // A message length made absurd (the first message's, after the 12-byte stream header):
+    // Rerun's decoder would reserve that much memory and abort the process.
+    let mut absurd = rrd.clone();
+    absurd[12 + 8..12 + 16].copy_from_slice(&(u64::MAX / 3).to_le_bytes());
+    std::fs::write(scratch.join("run.rrd"), &absurd).unwrap();
+    assert!(crackle::telemetry::read::Recording::open_complete(&scratch.join("run.rrd")).is_err());
     for i in 0..24 {
         // Truncations (a recording cut short is still read as far as it goes) and flipped
         // bytes (Rerun's decoder may panic on those: the reader turns that into an error).

@@ -13,6 +13,33 @@ use rerun::dataframe::external::re_chunk_store::ChunkStore;
 
 use crate::Error;
 
+/// The length of the longest prefix of an RRD stream `bytes` that ends with a whole message:
+/// its 12-byte stream header, then messages of a 16-byte header (kind, payload length, both
+/// little-endian `u64`) and the payload, up to the end-of-stream message (after which the
+/// footer's reads are of fixed size). Rerun's decoder reserves a message's stated length
+/// before it reads it; a length cut short by a truncation, or made absurd by a flipped byte,
+/// would have it reserve up to exabytes and abort the process. The decoder then sees a stream
+/// that stops at a message boundary, and reads it as far as it goes.
+fn whole_messages(bytes: &[u8]) -> usize {
+    const STREAM_HEADER: usize = 12;
+    const MESSAGE_HEADER: usize = 16;
+    const END: u64 = 0;
+    let u64_at = |at: usize| u64::from_le_bytes(bytes[at..at + 8].try_into().expect("8 bytes"));
+    let mut at = STREAM_HEADER.min(bytes.len());
+    while at + MESSAGE_HEADER <= bytes.len() {
+        let (kind, len) = (u64_at(at), u64_at(at + 8));
+        let left = (bytes.len() - at - MESSAGE_HEADER) as u64;
+        if len > left {
+            return at;
+        }
+        at += MESSAGE_HEADER + len as usize;
+        if kind == END {
+            return bytes.len();
+        }
+    }
+    bytes.len()
+}
+
 /// The entity a run logs last: a recording without it was cut short.
 pub const SUMMARY: &str = "/summary";
 
@@ -26,10 +53,11 @@ impl Recording {
     /// Loads `path`; a missing, truncated-at-the-header or foreign file is a format error
     /// naming the file.
     pub fn open(path: &Path) -> Result<Self, Error> {
-        let mut file = std::fs::File::open(path).map_err(|e| Error::Io {
+        let bytes = std::fs::read(path).map_err(|e| Error::Io {
             path: path.to_path_buf(),
             message: format!("cannot open the recording: {e}"),
         })?;
+        let mut file = std::io::Cursor::new(&bytes[..whole_messages(&bytes)]);
         // Rerun's decoder can panic on a damaged file (a flipped byte in an Arrow buffer): that
         // is a corrupt input, not a crash, and the panic's own report is kept off stderr.
         let hook = std::panic::take_hook();
