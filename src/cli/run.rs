@@ -170,7 +170,10 @@ pub fn run(args: RunArgs) -> Result<()> {
             Some(_) => partial_name(&f),
             None => f,
         });
-    let rec = args.sinks.open(file.as_deref())?;
+    let rec = args.sinks.open(file.as_deref()).inspect_err(|_| {
+        // Nothing has run: leave nothing behind.
+        let _ = std::fs::remove_dir_all(&stage);
+    })?;
     let outcome = compress(
         &config,
         &packing,
