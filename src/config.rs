@@ -326,6 +326,13 @@ pub struct CompressionConfig {
     /// the peak and lets the failure after it run dynamically. Dimensionless, [0, 1];
     /// default 0 (local damping, if any, always on).
     pub local_damping_cutoff: f64,
+    /// Whether the top layer, still rigid and moving down at `v0`, also translates sideways
+    /// under the horizontal force the sample exerts on it, with the layer's mass (a platen on
+    /// a lateral bearing): the two halves of a sample sheared along an inclined band can then
+    /// slide apart. The layer does not rotate and its grains keep their places in it; the
+    /// bottom layer stays fixed. Default false: both layers clamped, as in the paper
+    /// (docs/model-choices.md, Question 4).
+    pub top_layer_slides: bool,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
     /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
     pub contact_damping_dt: f64,
@@ -386,6 +393,7 @@ impl Default for CompressionConfig {
             beam_viscosity_dt: 0.0,
             local_damping: 0.0,
             local_damping_cutoff: 0.0,
+            top_layer_slides: false,
             contact_damping_dt: 2.0,
             tangential_law: TangentialLaw::Spring,
             tangential_viscosity: 0.1,

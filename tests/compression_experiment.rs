@@ -256,3 +256,101 @@ fn local_damping_lets_go_below_its_cutoff() {
         a.kinetic_energy()
     );
 }
+
+/// `compression.top_layer_slides`: the top layer, kicked sideways, is a rigid body that the
+/// sample drags back by Newton's law. With no damping anywhere, the horizontal momentum of
+/// everything above the fixed bottom layer changes only by the impulse the bottom layer
+/// gives it (to within a step's impulse); with the layer clamped (its velocity held) the same kick breaks that balance by
+/// far more, so the test tells a sliding layer from a clamped one (and a wrong sign or mass
+/// from a right one).
+#[test]
+fn a_sliding_top_layer_conserves_the_lateral_momentum() {
+    fn imbalance(slides: bool, steps: u32) -> (f64, f64, f64) {
+        let mut config = tiny_config(1);
+        config.compression.top_layer_slides = slides;
+        config.compression.strain_per_step = 0.0;
+        config.compression.beam_damping_ratio = 0.0;
+        config.compression.contact_damping_dt = 0.0;
+        let mut c = prepare(tiny_packing(), &config).unwrap();
+        let u = 0.05;
+        for &i in &c.top.clone() {
+            c.engine
+                .set_prescribed_velocity(i as usize, nalgebra::Vector3::new(u, 0.0, 0.0));
+        }
+        let above: Vec<usize> = (0..c.roles.len())
+            .filter(|&i| c.roles[i] != crackle::compression::Role::Bottom)
+            .collect();
+        let momentum = |c: &crackle::compression::Compression| -> f64 {
+            above
+                .iter()
+                .map(|&i| c.engine.bodies.mass[i] * c.engine.velocity(i).x)
+                .sum()
+        };
+        let p0 = momentum(&c);
+        let top_mass: f64 = c
+            .top
+            .iter()
+            .map(|&i| c.engine.bodies.mass[i as usize])
+            .sum();
+        let mut impulse = 0.0;
+        for _ in 0..steps {
+            c.step();
+            // The force the sample exerts on the bottom layer; the layer pushes back.
+            impulse -= c
+                .bottom
+                .iter()
+                .map(|&i| c.engine.force[i as usize].x)
+                .sum::<f64>()
+                * c.engine.dt;
+        }
+        let top_now = top_mass * c.engine.velocity(c.top[0] as usize).x;
+        (
+            (momentum(&c) - p0 - impulse).abs() / p0,
+            top_now / p0,
+            impulse / p0,
+        )
+    }
+    let (sliding, top_left, impulse) = imbalance(true, 3000);
+    assert!(
+        top_left < 0.95,
+        "the sample drags the layer back: it keeps {top_left} of its momentum"
+    );
+    // Gear's corrector hands a grain the change of its acceleration over several steps, the
+    // layer's Euler step at once: the two books differ by about a step's impulse (measured:
+    // 8.5e-4 of the kick after one step, at most 8e-3 over 3 000), not by a drift.
+    assert!(
+        sliding < 1e-2,
+        "sliding layer: momentum off its balance by {sliding} of the kick (bottom impulse {impulse})"
+    );
+    let (clamped, _, _) = imbalance(false, 3000);
+    assert!(
+        clamped > 0.05,
+        "a clamped layer keeps its velocity whatever the sample does: imbalance {clamped}"
+    );
+}
+
+/// The sliding layer's velocity is part of the state a checkpoint keeps: a run restored from
+/// the state at step 2 000 goes on bit for bit as the run that was never stopped.
+#[test]
+fn a_sliding_top_layer_resumes_bit_for_bit() {
+    let mut config = tiny_config(1);
+    config.compression.top_layer_slides = true;
+    let mut a = prepare(tiny_packing(), &config).unwrap();
+    for _ in 0..2000 {
+        a.step();
+    }
+    let state = a.state();
+    let mut b = prepare(tiny_packing(), &config).unwrap();
+    b.restore(state).unwrap();
+    for _ in 0..2000 {
+        a.step();
+        b.step();
+    }
+    let top = a.top[0] as usize;
+    assert!(
+        a.engine.velocity(top).xy().norm() > 0.0,
+        "the layer has moved sideways"
+    );
+    assert_eq!(a.engine.bodies.pos, b.engine.bodies.pos);
+    assert_eq!(a.engine.bodies.x1, b.engine.bodies.x1);
+}

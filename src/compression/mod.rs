@@ -185,6 +185,8 @@ pub struct Compression {
     /// Local damping `α` of the configuration, and the fraction of `σ_c` below which it is
     /// off (`compression.local_damping_cutoff`).
     local_damping: (f64, f64),
+    /// The top layer's mass, kg, when it slides sideways (`compression.top_layer_slides`).
+    top_sliding_mass: Option<f64>,
     post_peak_strain: f64,
     max_strain: f64,
     record_every: u64,
@@ -307,6 +309,9 @@ impl Compression {
             .map(|&i| packing.positions[i as usize].z)
             .sum::<f64>()
             / top.len() as f64;
+        let top_sliding_mass = c
+            .top_layer_slides
+            .then(|| top.iter().map(|&i| engine.bodies.mass[i as usize]).sum());
         Ok(Compression {
             initial_positions: packing.positions.clone(),
             engine,
@@ -323,6 +328,7 @@ impl Compression {
             peak: (0.0, 0),
             stop_fraction: c.stop_stress_fraction,
             local_damping: (c.local_damping, c.local_damping_cutoff),
+            top_sliding_mass,
             post_peak_strain: c.post_peak_strain,
             max_strain: c.max_strain,
             record_every: c.record_every,
@@ -428,9 +434,11 @@ impl Compression {
     pub fn step(&mut self) -> Vec<BeamBreak> {
         let v = self.top_speed(self.engine.step + 1);
         if self.engine.step <= self.ramp_steps {
+            // The lateral velocity is the sliding layer's own (zero when clamped).
+            let lateral = self.engine.velocity(self.top[0] as usize);
             for &i in &self.top {
                 self.engine
-                    .set_prescribed_velocity(i as usize, Vector3::new(0.0, 0.0, -v));
+                    .set_prescribed_velocity(i as usize, Vector3::new(lateral.x, lateral.y, -v));
             }
         }
         // Local damping holds the loading quasi-static up to the failure; with a cutoff it lets
@@ -444,6 +452,9 @@ impl Compression {
         };
         let breaks = self.engine.step();
         self.broken += breaks.len();
+        if let Some(mass) = self.top_sliding_mass {
+            self.slide_top_layer(mass, v);
+        }
         let force = self.top_force();
         self.stress = force / self.area_m2();
         self.work_in += force * v * self.engine.dt;
@@ -454,6 +465,23 @@ impl Compression {
             self.peak = (self.stress, self.engine.step);
         }
         breaks
+    }
+
+    /// Moves the sliding top layer on by one step of Newton's law for its horizontal motion,
+    /// `M dv/dt = F_xy` (symplectic Euler: the force of this step sets the velocity of the
+    /// next), the vertical speed staying `v`. The velocity lives in the grains' own state, so
+    /// a checkpoint keeps it and a resumed run goes on bit for bit.
+    fn slide_top_layer(&mut self, mass: f64, v: f64) {
+        let (fx, fy) = self.top.iter().fold((0.0, 0.0), |(fx, fy), &i| {
+            let f = self.engine.force[i as usize];
+            (fx + f.x, fy + f.y)
+        });
+        let dt = self.engine.dt;
+        let u = self.engine.velocity(self.top[0] as usize);
+        let lateral = Vector3::new(u.x + fx / mass * dt, u.y + fy / mass * dt, -v);
+        for &i in &self.top {
+            self.engine.set_prescribed_velocity(i as usize, lateral);
+        }
     }
 
     /// A diagnostic of a blow-up seen as `what`: the first grain with a non-finite position
