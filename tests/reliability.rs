@@ -587,6 +587,63 @@ fn an_earlier_run_is_replaced_only_when_asked_and_then_whole() {
     assert_exit_2(crackle().arg("compare").arg(&saved).arg(&cut), "incomplete");
 }
 
+/// `crackle check-elastic --out DIR` on a run's directory would replace the run's
+/// `stress_strain.csv` with the check's explicit curve: refused without --force (nothing
+/// touched, nothing staged); with --force the check replaces the run whole. `crackle sample
+/// --out DIR` over a different sample is refused too (a run compressed from it would no
+/// longer match), while the same seed rewrites it harmlessly.
+#[test]
+fn a_check_or_a_sample_does_not_mix_into_an_earlier_run() {
+    let (cfg, expected) = reference();
+    let dir = common::temp_dir("reliability-check-sample");
+    let out = dir.join("out");
+    assert!(run_command(cfg, &out).status().unwrap().success());
+    let check = |out: &Path| {
+        let mut c = crackle();
+        c.args(["check-elastic", "--quiet", "--config"])
+            .arg(cfg)
+            .arg("--out")
+            .arg(out);
+        c
+    };
+    assert_exit_2(&mut check(&out), "--force");
+    assert_eq!(&outputs(&out), expected);
+    assert!(!dir.join("out.partial").exists());
+    let end = check(&out).arg("--force").output().unwrap();
+    assert!(end.status.success(), "{end:?}");
+    assert!(out.join("elastic_check.json").exists());
+    assert!(
+        !out.join("summary.json").exists() && !out.join("breaks.csv").exists(),
+        "no table of the replaced run is left beside the check"
+    );
+    assert!(!dir.join("out.partial").exists());
+
+    let sample = |seed: &str| {
+        let mut c = crackle();
+        c.args(["sample", "--quiet", "--seed", seed, "--config"])
+            .arg(cfg)
+            .arg("--out")
+            .arg(dir.join("sample"));
+        c
+    };
+    assert!(sample("3").status().unwrap().success());
+    let packing = std::fs::read(dir.join("sample/packing.csv")).unwrap();
+    assert!(
+        sample("3").status().unwrap().success(),
+        "the same grains again"
+    );
+    assert_exit_2(&mut sample("4"), "--force");
+    assert_eq!(
+        std::fs::read(dir.join("sample/packing.csv")).unwrap(),
+        packing
+    );
+    assert!(sample("4").arg("--force").status().unwrap().success());
+    assert_ne!(
+        std::fs::read(dir.join("sample/packing.csv")).unwrap(),
+        packing
+    );
+}
+
 /// A signal before the compression (here during sedimentation) ends the command at once with
 /// exit 130 and one line, writes nothing, and works even when the shell that started crackle
 /// ignored SIGINT (as a shell does for a job started in the background).

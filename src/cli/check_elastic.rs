@@ -1,6 +1,8 @@
 //! `crackle check-elastic`: the implicit quasi-static solution of the intact network against
 //! an explicit run up to its first break (model.md §9); writes DIR/elastic_check.json and the
-//! explicit run's DIR/stress_strain.csv.
+//! explicit run's DIR/stress_strain.csv. Like `crackle run`, it writes into `DIR.partial` and
+//! moves the files into DIR only once the check has finished, and refuses a DIR that already
+//! holds a run or a check (its `stress_strain.csv` would be replaced) unless `--force`.
 
 use std::path::PathBuf;
 
@@ -8,7 +10,8 @@ use anyhow::Result;
 use clap::Args;
 use crackle::compression::NoObserver;
 use crackle::implicit::{ExplicitProbe, ImplicitCheck};
-use crackle::io::{prepare_out_dir, read_packing, write_json};
+use crackle::io::{read_packing, write_json};
+use crackle::outdir;
 use crackle::sample::sediment;
 
 use super::Common;
@@ -21,9 +24,13 @@ pub struct CheckElasticArgs {
     /// Check the sample saved in DIR (by `crackle sample`) instead of making one.
     #[arg(long, value_name = "DIR")]
     sample: Option<PathBuf>,
-    /// Output directory (created if missing).
+    /// Output directory (created if missing; one that holds a run or a check needs --force).
     #[arg(long, value_name = "DIR", default_value = "out/check")]
     out: PathBuf,
+    /// Replace the run or check already in --out (all of its files, once this check has
+    /// finished).
+    #[arg(long)]
+    force: bool,
     /// No progress output.
     #[arg(long, short)]
     quiet: bool,
@@ -31,6 +38,8 @@ pub struct CheckElasticArgs {
 
 pub fn run(args: CheckElasticArgs) -> Result<()> {
     let config = args.common.resolve()?;
+    // Refused before any work: a run's stress_strain.csv must not become the check's.
+    outdir::check_target(&args.out, args.force)?;
     let mut reporter = Reporter::new(args.quiet);
     let packing = match &args.sample {
         Some(dir) => read_packing(dir)?,
@@ -38,7 +47,6 @@ pub fn run(args: CheckElasticArgs) -> Result<()> {
     };
     let mut c = crackle::experiment::prepare(&packing, &config)?;
     let implicit = ImplicitCheck::new(&c, config.compression.elastic_check_fraction)?;
-    prepare_out_dir(&args.out)?;
     if !args.quiet {
         let s = &implicit.solution;
         eprintln!(
@@ -54,12 +62,13 @@ pub fn run(args: CheckElasticArgs) -> Result<()> {
     let mut probe = ExplicitProbe::new(&mut inner, implicit.check_strain, true);
     let record = c.run(&mut reporter, &mut probe);
     let report = implicit.compare(&c, &record.curve, &probe);
+    let stage = outdir::make_staging(&args.out, args.force)?;
     crackle::io::write_atomic(
-        &args.out.join("stress_strain.csv"),
+        &stage.join("stress_strain.csv"),
         crackle::io::stress_strain_csv(&record.curve).as_bytes(),
     )?;
-    let path = args.out.join("elastic_check.json");
-    write_json(&path, &report)?;
+    write_json(&stage.join("elastic_check.json"), &report)?;
+    let path = outdir::promote(&stage)?.join("elastic_check.json");
     if !args.quiet {
         eprintln!("check-elastic: {} -> {}", report.line(), path.display());
     }

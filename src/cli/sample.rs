@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
-use crackle::io::{PackingMeta, prepare_out_dir, write_packing};
+use crackle::io::{PackingMeta, packing_csv, prepare_out_dir, write_packing};
 use crackle::sample::{packing_stats, sediment};
 
 use super::Common;
@@ -15,9 +15,13 @@ use super::progress::Reporter;
 pub struct SampleArgs {
     #[command(flatten)]
     common: Common,
-    /// Output directory (created if missing).
+    /// Output directory (created if missing). A sample already there is replaced only by the
+    /// same grains (the same seed and settings) or with --force.
     #[arg(long, value_name = "DIR", default_value = "out/sample")]
     out: PathBuf,
+    /// Replace a different sample already in --out.
+    #[arg(long)]
+    force: bool,
     /// No progress output.
     #[arg(long, short)]
     quiet: bool,
@@ -44,6 +48,20 @@ pub fn run(args: SampleArgs) -> Result<()> {
         stats: &stats,
         sedimentation: &report,
     };
+    // A run compressed from the sample in DIR (`crackle run --sample DIR`) would no longer
+    // match its packing: refuse to put different grains there without --force. The same
+    // grains (the same seed and settings) rewrite it harmlessly.
+    let old = args.out.join("packing.csv");
+    if !args.force
+        && let Ok(text) = std::fs::read_to_string(&old)
+        && text != packing_csv(&packing)
+    {
+        return Err(crackle::Error::Setup(format!(
+            "{} holds a different sample: pass --force to replace it, or choose another --out",
+            args.out.display()
+        ))
+        .into());
+    }
     write_packing(&args.out, &packing, &meta)?;
     if !args.quiet {
         eprintln!(
