@@ -644,6 +644,74 @@ fn a_check_or_a_sample_does_not_mix_into_an_earlier_run() {
     );
 }
 
+/// A full disk, made by a file-size limit (`ulimit -f`, with SIGXFSZ ignored so that a write
+/// past it fails with EFBIG as on a full disk): a new run with --force over a finished one
+/// ends in an error and leaves the finished run exactly as it was, whether the limit stops a
+/// table or only cuts the recording short (the end-of-stream mark is missing while the
+/// summary got in), and its own output stays in the staging directory.
+#[test]
+fn a_full_disk_leaves_the_earlier_run_as_it_was() {
+    let (cfg, _) = reference();
+    let dir = common::temp_dir("reliability-full-disk");
+    let out = dir.join("out");
+    assert!(run_command(cfg, &out).status().unwrap().success());
+    let before: Vec<(std::ffi::OsString, Vec<u8>)> = {
+        let mut v: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (e.file_name(), std::fs::read(e.path()).unwrap())
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let size = |name: &str| std::fs::metadata(out.join(name)).unwrap().len();
+    let largest_table = TABLES.iter().map(|t| size(t)).max().unwrap();
+    let recording = size("run.rrd");
+    assert!(
+        largest_table < recording,
+        "the recording is the largest file"
+    );
+    for (limit, expect) in [
+        (largest_table / 2, "cannot write"),
+        ((largest_table + recording) / 2, "incomplete"),
+    ] {
+        let blocks = limit / 512;
+        let exe = env!("CARGO_BIN_EXE_crackle");
+        let end = Command::new("sh")
+            .arg("-c")
+            .arg(format!(
+                "trap '' XFSZ; ulimit -f {blocks}; exec \"$0\" run --quiet --frames 5 \
+                 --no-elastic-check --seed 2 --force --config \"$1\" --out \"$2\""
+            ))
+            .arg(exe)
+            .arg(cfg)
+            .arg(&out)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&end.stderr);
+        assert!(!end.status.success(), "limit {limit} B: {err}");
+        assert!(err.contains(expect), "limit {limit} B: {err}");
+        assert!(err.contains("is as it was"), "{err}");
+        let mut after: Vec<_> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| {
+                let e = e.unwrap();
+                (e.file_name(), std::fs::read(e.path()).unwrap())
+            })
+            .collect();
+        after.sort();
+        assert!(
+            after == before,
+            "limit {limit} B: the finished run was touched"
+        );
+        let stage = dir.join("out.partial");
+        assert!(stage.join("staging.json").exists(), "{err}");
+        std::fs::remove_dir_all(&stage).unwrap();
+    }
+}
+
 /// A signal before the compression (here during sedimentation) ends the command at once with
 /// exit 130 and one line, writes nothing, and works even when the shell that started crackle
 /// ignored SIGINT (as a shell does for a job started in the background).

@@ -68,7 +68,7 @@ pub fn log_aggregate(
         )),
     )?;
     // A flush that fails leaves what was written; aggregate.json is already complete.
-    let _ = rec.flush_blocking();
+    let _ = rec.flush_with_timeout(super::FLUSH_TIMEOUT);
     Ok(())
 }
 
@@ -125,7 +125,7 @@ pub fn log_sweep(
         .collect();
     rec.log_static("sweep/axes", &rerun::TextDocument::from_markdown(legend))?;
     let Some(first) = points.first() else {
-        let _ = rec.flush_blocking();
+        let _ = rec.flush_with_timeout(super::FLUSH_TIMEOUT);
         return Ok(());
     };
     for (m, (metric, _, _)) in first.metrics.iter().enumerate() {
@@ -159,6 +159,6 @@ pub fn log_sweep(
             }
         }
     }
-    let _ = rec.flush_blocking();
+    let _ = rec.flush_with_timeout(super::FLUSH_TIMEOUT);
     Ok(())
 }

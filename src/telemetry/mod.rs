@@ -85,6 +85,9 @@ struct OpenBurst {
 /// Streams a compression run to a recording.
 pub struct Telemetry {
     rec: RecordingStream,
+    /// Set when the final flush did not complete (the file writer failed, e.g. on a full
+    /// disk): the stream is then left to the process's exit instead of being joined.
+    writer_stuck: bool,
     frame_every: u64,
     tc_steps: f64,
     params: StatsParams,
@@ -135,6 +138,7 @@ impl Telemetry {
         let total_steps = (max_strain / run.strain_per_step).ceil() as u64;
         let t = Telemetry {
             rec,
+            writer_stuck: false,
             frame_every: (total_steps / frames.max(1)).max(1),
             tc_steps: config.bursts.tc_steps,
             params: stats_params(config, run.engine.net.len(), run.diameter_m),
@@ -535,11 +539,31 @@ impl Telemetry {
             read::SUMMARY,
             &rerun::TextDocument::from_markdown(summary_markdown(s)),
         )?;
-        // A flush that fails leaves what was written so far; the tables are already complete.
-        let _ = self.rec.flush_blocking();
+        // A flush that fails leaves what was written so far; the tables are already complete
+        // (and the run reads its recording back). Bounded: when the disk is full, Rerun's file
+        // writer stops answering and an unbounded flush would wait for ever.
+        self.writer_stuck = self.rec.flush_with_timeout(FLUSH_TIMEOUT).is_err();
         Ok(())
     }
 }
+
+impl Drop for Telemetry {
+    fn drop(&mut self) {
+        if self.writer_stuck {
+            // Rerun joins its writer threads when the last handle goes, and a file writer
+            // that has failed never ends: leave this handle unjoined (the run reads its
+            // recording back and reports it cut short).
+            std::mem::forget(std::mem::replace(
+                &mut self.rec,
+                RecordingStream::disabled(),
+            ));
+        }
+    }
+}
+
+/// The longest a recording's final flush may take (what is still queued at the end of a run
+/// is written in well under a second; a writer that has failed never answers).
+pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
 
 /// Fragments per bin of `log10(m/M)`, 4 bins per decade from the smallest fragment to the
 /// whole sample.

@@ -19,8 +19,9 @@ use crate::Error;
 /// footer's reads are of fixed size). Rerun's decoder reserves a message's stated length
 /// before it reads it; a length cut short by a truncation, or made absurd by a flipped byte,
 /// would have it reserve up to exabytes and abort the process. The decoder then sees a stream
-/// that stops at a message boundary, and reads it as far as it goes.
-fn whole_messages(bytes: &[u8]) -> usize {
+/// that stops at a message boundary, and reads it as far as it goes. Also: whether the
+/// end-of-stream message was reached.
+fn whole_messages(bytes: &[u8]) -> (usize, bool) {
     const STREAM_HEADER: usize = 12;
     const MESSAGE_HEADER: usize = 16;
     const END: u64 = 0;
@@ -30,14 +31,14 @@ fn whole_messages(bytes: &[u8]) -> usize {
         let (kind, len) = (u64_at(at), u64_at(at + 8));
         let left = (bytes.len() - at - MESSAGE_HEADER) as u64;
         if len > left {
-            return at;
+            return (at, false);
         }
         at += MESSAGE_HEADER + len as usize;
         if kind == END {
-            return bytes.len();
+            return (bytes.len(), true);
         }
     }
-    bytes.len()
+    (bytes.len(), false)
 }
 
 /// The entity a run logs last: a recording without it was cut short.
@@ -46,6 +47,9 @@ pub const SUMMARY: &str = "/summary";
 /// A recording (or blueprint) file, loaded.
 pub struct Recording {
     path: PathBuf,
+    /// Whether the stream ended with its end-of-stream message (written when the recording
+    /// is closed): a file cut short by a full disk lacks it even when the summary got in.
+    ended: bool,
     stores: Vec<(StoreKind, ChunkStore)>,
 }
 
@@ -57,7 +61,8 @@ impl Recording {
             path: path.to_path_buf(),
             message: format!("cannot open the recording: {e}"),
         })?;
-        let mut file = std::io::Cursor::new(&bytes[..whole_messages(&bytes)]);
+        let (whole, ended) = whole_messages(&bytes);
+        let mut file = std::io::Cursor::new(&bytes[..whole]);
         // Rerun's decoder can panic on a damaged file (a flipped byte in an Arrow buffer): that
         // is a corrupt input, not a crash, and the panic's own report is kept off stderr.
         let hook = std::panic::take_hook();
@@ -89,6 +94,7 @@ impl Recording {
         }
         Ok(Recording {
             path: path.to_path_buf(),
+            ended,
             stores: stores
                 .into_iter()
                 .map(|(id, store)| (id.kind(), store))
@@ -96,17 +102,18 @@ impl Recording {
         })
     }
 
-    /// Loads `path` and checks that the recording is whole: it ends with the run's summary
-    /// (the last thing a run logs), so that one cut short — by a full disk, or a process
+    /// Loads `path` and checks that the recording is whole: it holds the run's summary (the
+    /// last thing a run logs) and ends with the end-of-stream message, so that one cut short — by a full disk, or a process
     /// killed outright — is an error naming the file rather than a shorter run.
     pub fn open_complete(path: &Path) -> Result<Self, Error> {
         let rec = Self::open(path)?;
-        if !rec.entities().contains(SUMMARY) {
+        if !rec.ended || !rec.entities().contains(SUMMARY) {
             return Err(Error::Format {
                 path: path.to_path_buf(),
                 message: format!(
-                    "the recording is incomplete: it ends before the run's summary ({SUMMARY}); \
-                     it was cut short (a full disk, or a run killed outright)"
+                    "the recording is incomplete: it ends before the run's summary ({SUMMARY}) \
+                     or its end-of-stream mark; it was cut short (a full disk, or a run killed \
+                     outright)"
                 ),
             });
         }
