@@ -94,11 +94,12 @@ fn summary() -> ContainerLike {
         .into()
 }
 
-/// The time panel: the `step` timeline, following the newest data (a live run shows its
-/// present; a finished recording opens at its end).
+/// The time panel: the `microstrain` timeline (every curve against the strain, as the
+/// paper's figures are), following the newest data (a live run shows its present; a
+/// finished recording opens at its end).
 fn time_panel() -> TimePanel {
     TimePanel::new()
-        .with_timeline("step")
+        .with_timeline("microstrain")
         .with_play_state(PlayState::Following)
 }
 
