@@ -164,6 +164,47 @@ fn killed_run_resumes_from_its_last_checkpoint() {
     assert!(!stage.exists());
 }
 
+/// A run with the implicit elastic check, killed outright and resumed: its
+/// `elastic_check.json` is there (written when the implicit solution is, before the
+/// compression), with the implicit modulus and, refreshed by the resumed run, the whole
+/// curve's modulus beside it.
+#[test]
+fn a_killed_run_keeps_its_elastic_check() {
+    let (cfg, _) = reference();
+    let dir = common::temp_dir("reliability-kill-check");
+    let out = dir.join("out");
+    let stage = dir.join("out.partial");
+    let mut child = crackle()
+        .args(["run", "--quiet", "--frames", "5", "--config"])
+        .arg(cfg)
+        .arg("--out")
+        .arg(&out)
+        .spawn()
+        .unwrap();
+    wait_for(&stage.join("checkpoint.bin"), &mut child);
+    child.kill().unwrap();
+    let _ = child.wait();
+    let resumed = crackle()
+        .args(["run", "--quiet", "--resume"])
+        .arg(&stage)
+        .status()
+        .unwrap();
+    assert!(resumed.success());
+    let check: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("elastic_check.json")).expect("elastic_check.json"),
+    )
+    .unwrap();
+    let implicit = check["implicit_modulus_pa"].as_f64().unwrap();
+    let curve = check["curve_modulus_pa"].as_f64().unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(curve, summary["youngs_modulus_pa"].as_f64().unwrap());
+    assert!(
+        (curve - implicit).abs() < 0.1 * implicit,
+        "{curve} against {implicit}"
+    );
+}
+
 #[test]
 fn absurd_time_step_ends_in_the_diagnostic() {
     let dir = common::temp_dir("reliability-dt");

@@ -400,6 +400,20 @@ pub(super) fn compress(
     } else {
         None
     };
+    if let Some(k) = &implicit {
+        // The implicit side now, so that a run killed outright and resumed from its staging
+        // directory still has it; the explicit side replaces it when the run ends.
+        let early = crackle::implicit::compare(
+            &k.solution,
+            k.predicted,
+            &[],
+            None,
+            None,
+            k.check_strain,
+            c.strain_at(c.ramp_steps as f64),
+        );
+        write_json(&out.join("elastic_check.json"), &early)?;
+    }
     let mut telemetry = match rec {
         None => None,
         Some(rec) => {
