@@ -411,6 +411,9 @@ fn run_writes_the_documented_files() {
             "`{key}` changed under crackle analyze"
         );
     }
+    // Every number reads back to the same f64 (a key analyze does not own, like `dt_secs`,
+    // keeps its last bit), and what it recomputes comes out the same: the summary is unchanged.
+    assert_eq!(before, after, "crackle analyze changed summary.json");
     for (name, header) in [
         ("windows.csv", crackle::io::WINDOWS_HEADER),
         ("strain_bins.csv", crackle::io::WINDOWS_HEADER),
