@@ -54,7 +54,7 @@ fn bursts() -> ContainerLike {
 }
 
 fn exponents() -> ContainerLike {
-    TimeSeriesView::new("ξ and b per 200-burst window (live; final)")
+    TimeSeriesView::new("ξ and b per 200-burst window (live; final; empty below 200 bursts)")
         .with_contents([
             "/stats/xi_window",
             "/stats/b_window",

@@ -498,6 +498,18 @@ impl Telemetry {
                 s.fragments
             )),
         )?;
+        if result.stats.windows.is_empty() {
+            // The window panels stay empty: say why where the user looks.
+            self.rec.log(
+                "log",
+                &rerun::TextLog::new(format!(
+                    "no ξ per window, no <Δr>/D0, D2 or <t_w> per window: {} bursts, fewer than \
+                     one window of {} (bursts.window)",
+                    s.bursts, self.params.window
+                ))
+                .with_level(rerun::TextLogLevel::WARN),
+            )?;
+        }
         let n = run.engine.bodies.len() as f64;
         let colours: Vec<rerun::Color> = result
             .fragments
