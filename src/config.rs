@@ -333,6 +333,14 @@ pub struct CompressionConfig {
     /// bottom layer stays fixed. Default false: both layers clamped, as in the paper
     /// (docs/model-choices.md, Question 4).
     pub top_layer_slides: bool,
+    /// Whether to raise the moment of inertia of the grains whose rotation on a beam would be
+    /// faster than the fastest translation of any beam, to the value that makes the two equal
+    /// (scaled rotational inertia, a standard DEM device): the time step is then set by the
+    /// translational channels, ≈ 1.55× longer on `paper` (`crackle timestep`). It slows only
+    /// the spin of the finest grains; every static state is unchanged. Default false (the
+    /// fidelity study has not yet shown that the paper's metrics stay within their spread
+    /// across seeds with it on).
+    pub rotational_inertia_scaling: bool,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
     /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
     pub contact_damping_dt: f64,
@@ -394,6 +402,7 @@ impl Default for CompressionConfig {
             local_damping: 0.0,
             local_damping_cutoff: 0.0,
             top_layer_slides: false,
+            rotational_inertia_scaling: false,
             contact_damping_dt: 2.0,
             tangential_law: TangentialLaw::Spring,
             tangential_viscosity: 0.1,

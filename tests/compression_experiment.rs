@@ -354,3 +354,48 @@ fn a_sliding_top_layer_resumes_bit_for_bit() {
     assert_eq!(a.engine.bodies.pos, b.engine.bodies.pos);
     assert_eq!(a.engine.bodies.x1, b.engine.bodies.x1);
 }
+
+/// `compression.rotational_inertia_scaling`: the finest grains' moments of inertia are raised
+/// until no beam's rotation outpaces the fastest translation, so the step grows by exactly the
+/// ratio of the two limits (`crackle timestep`), no mass and no inertia is lowered, and the
+/// elastic response — a static property — is the same: the stress at the same strain before
+/// the first break agrees within the start-up wave's wiggle.
+#[test]
+fn rotational_inertia_scaling_lengthens_the_step_and_keeps_the_elastic_response() {
+    use crackle::engine::timestep::channel_limits;
+    let plain = tiny_config(1);
+    let mut scaled = plain.clone();
+    scaled.compression.rotational_inertia_scaling = true;
+    let mut a = prepare(tiny_packing(), &plain).unwrap();
+    let mut b = prepare(tiny_packing(), &scaled).unwrap();
+    let limits = channel_limits(&a.engine.bodies, &a.engine.net);
+    let omega = |name: &str| limits.iter().find(|l| l.channel == name).unwrap().omega_max;
+    let translation = omega("axial").max(omega("shear"));
+    let expected = (omega("rotation") / translation).max(1.0);
+    assert!(
+        expected > 1.2,
+        "rotation limits the tiny sample's step ({expected})"
+    );
+    let ratio = b.engine.dt / a.engine.dt;
+    assert!(
+        (ratio - expected).abs() < 1e-9 * expected,
+        "step grew by {ratio}, the limits say {expected}"
+    );
+    assert_eq!(a.engine.bodies.mass, b.engine.bodies.mass);
+    let (ia, ib) = (&a.engine.bodies.inertia, &b.engine.bodies.inertia);
+    assert!(ia.iter().zip(ib).all(|(x, y)| y >= x), "no inertia lowered");
+    assert!(ia.iter().zip(ib).any(|(x, y)| y > x), "some inertia raised");
+    // The same strain per step: both reach ε = 0.002 (before the first break) on the same step.
+    let stress_at = |c: &mut crackle::compression::Compression| {
+        while c.strain() < 0.002 {
+            let broke = c.step();
+            assert!(broke.is_empty(), "a beam broke before ε = 0.002");
+        }
+        c.stress()
+    };
+    let (sa, sb) = (stress_at(&mut a), stress_at(&mut b));
+    assert!(
+        (sa - sb).abs() < 0.02 * sa,
+        "elastic stress {sa} Pa without, {sb} Pa with the scaling"
+    );
+}

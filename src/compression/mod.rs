@@ -216,7 +216,10 @@ impl Compression {
     ) -> Result<Self, Error> {
         let m = &config.material;
         let c = &config.compression;
-        let bodies = Bodies::at_rest(&packing.positions, &packing.radii, m.density_kg_m3);
+        let mut bodies = Bodies::at_rest(&packing.positions, &packing.radii, m.density_kg_m3);
+        if c.rotational_inertia_scaling {
+            crate::engine::timestep::scale_rotational_inertia(&mut bodies, &net);
+        }
         let r_max = packing.radii.iter().cloned().fold(0.0, f64::max);
         let z_lo = packing
             .positions

@@ -46,6 +46,41 @@ pub(super) fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// Rotational inertia scaling (`compression.rotational_inertia_scaling`): raises the moment
+/// of inertia of every grain whose rotation on one of its beams (bending plus torsion, the
+/// engine's rotational limit) is faster than the fastest translation (axial or shear) of any
+/// beam, to the value that makes the two equal, so that the translational channels set the
+/// step. A standard DEM device (scaled rotational inertia): it slows the spin of the finest
+/// grains and leaves every static state, and the masses, as they were. Returns how many
+/// grains it changed; no inertia is lowered.
+pub fn scale_rotational_inertia(bodies: &mut Bodies, net: &BeamNetwork) -> usize {
+    let translation = (0..net.len())
+        .map(|k| {
+            let (st, m, _) = stiffnesses(bodies, net, k);
+            st[0].max(st[1]) / m
+        })
+        .fold(0.0, f64::max);
+    if translation <= 0.0 {
+        return 0;
+    }
+    let mut need = vec![0.0f64; bodies.mass.len()];
+    for k in 0..net.len() {
+        let (st, _, _) = stiffnesses(bodies, net, k);
+        let inertia = (st[2] + st[3]) / translation;
+        for g in [net.a[k] as usize, net.b[k] as usize] {
+            need[g] = need[g].max(inertia);
+        }
+    }
+    let mut changed = 0;
+    for (i, n) in bodies.inertia.iter_mut().zip(need) {
+        if n > *i {
+            *i = n;
+            changed += 1;
+        }
+    }
+    changed
+}
+
 /// One channel's highest frequency over the beams.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct ChannelLimit {
