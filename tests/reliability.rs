@@ -142,13 +142,11 @@ fn sigterm_then_resume_is_bit_identical() {
     assert!(!out.join("checkpoint.bin").exists());
 }
 
-#[test]
-fn killed_run_resumes_from_its_last_checkpoint() {
-    let (cfg, expected) = reference();
-    let dir = common::temp_dir("reliability-kill");
-    let out = dir.join("out");
-    let stage = dir.join("out.partial");
-    let mut child = run_command(cfg, &out).spawn().unwrap();
+/// Starts `run` (a `crackle run` into `out`), kills it outright at its first checkpoint and
+/// resumes it from its staging directory, which it leaves for `out`.
+fn kill_at_the_first_checkpoint_then_resume(mut run: Command, out: &Path) {
+    let stage = out.with_file_name("out.partial");
+    let mut child = run.spawn().unwrap();
     wait_for(&stage.join("checkpoint.bin"), &mut child);
     child.kill().unwrap();
     let _ = child.wait();
@@ -160,8 +158,15 @@ fn killed_run_resumes_from_its_last_checkpoint() {
         .status()
         .unwrap();
     assert!(resumed.success());
-    assert_eq!(&outputs(&out), expected);
     assert!(!stage.exists());
+}
+
+#[test]
+fn killed_run_resumes_from_its_last_checkpoint() {
+    let (cfg, expected) = reference();
+    let out = common::temp_dir("reliability-kill").join("out");
+    kill_at_the_first_checkpoint_then_resume(run_command(cfg, &out), &out);
+    assert_eq!(&outputs(&out), expected);
 }
 
 /// A run with the implicit elastic check, killed outright and resumed: its
@@ -171,25 +176,13 @@ fn killed_run_resumes_from_its_last_checkpoint() {
 #[test]
 fn a_killed_run_keeps_its_elastic_check() {
     let (cfg, _) = reference();
-    let dir = common::temp_dir("reliability-kill-check");
-    let out = dir.join("out");
-    let stage = dir.join("out.partial");
-    let mut child = crackle()
-        .args(["run", "--quiet", "--frames", "5", "--config"])
+    let out = common::temp_dir("reliability-kill-check").join("out");
+    let mut run = crackle();
+    run.args(["run", "--quiet", "--frames", "5", "--config"])
         .arg(cfg)
         .arg("--out")
-        .arg(&out)
-        .spawn()
-        .unwrap();
-    wait_for(&stage.join("checkpoint.bin"), &mut child);
-    child.kill().unwrap();
-    let _ = child.wait();
-    let resumed = crackle()
-        .args(["run", "--quiet", "--resume"])
-        .arg(&stage)
-        .status()
-        .unwrap();
-    assert!(resumed.success());
+        .arg(&out);
+    kill_at_the_first_checkpoint_then_resume(run, &out);
     let check: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(out.join("elastic_check.json")).expect("elastic_check.json"),
     )
@@ -696,8 +689,9 @@ fn a_full_disk_leaves_the_earlier_run_as_it_was() {
     let dir = common::temp_dir("reliability-full-disk");
     let out = dir.join("out");
     assert!(run_command(cfg, &out).status().unwrap().success());
-    let before: Vec<(std::ffi::OsString, Vec<u8>)> = {
-        let mut v: Vec<_> = std::fs::read_dir(&out)
+    // Every file of a directory with its bytes, by name.
+    let contents = |dir: &Path| -> Vec<(std::ffi::OsString, Vec<u8>)> {
+        let mut v: Vec<_> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| {
                 let e = e.unwrap();
@@ -707,6 +701,7 @@ fn a_full_disk_leaves_the_earlier_run_as_it_was() {
         v.sort();
         v
     };
+    let before = contents(&out);
     let size = |name: &str| std::fs::metadata(out.join(name)).unwrap().len();
     let largest_table = TABLES.iter().map(|t| size(t)).max().unwrap();
     let recording = size("run.rrd");
@@ -735,16 +730,8 @@ fn a_full_disk_leaves_the_earlier_run_as_it_was() {
         assert!(!end.status.success(), "limit {limit} B: {err}");
         assert!(err.contains(expect), "limit {limit} B: {err}");
         assert!(err.contains("is as it was"), "{err}");
-        let mut after: Vec<_> = std::fs::read_dir(&out)
-            .unwrap()
-            .map(|e| {
-                let e = e.unwrap();
-                (e.file_name(), std::fs::read(e.path()).unwrap())
-            })
-            .collect();
-        after.sort();
         assert!(
-            after == before,
+            contents(&out) == before,
             "limit {limit} B: the finished run was touched"
         );
         let stage = dir.join("out.partial");
