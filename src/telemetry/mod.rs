@@ -554,7 +554,13 @@ impl Telemetry {
         // A flush that fails leaves what was written so far; the tables are already complete
         // (and the run reads its recording back). Bounded: when the disk is full, Rerun's file
         // writer stops answering and an unbounded flush would wait for ever.
-        self.writer_stuck = self.rec.flush_with_timeout(FLUSH_TIMEOUT).is_err();
+        // Only a timeout means a writer that will never end; a sink that failed outright (a
+        // viewer closed under `--connect`) is still joined, so the file sink beside it closes
+        // its recording properly.
+        self.writer_stuck = matches!(
+            self.rec.flush_with_timeout(FLUSH_TIMEOUT),
+            Err(rerun::sink::SinkFlushError::Timeout)
+        );
         Ok(())
     }
 }
