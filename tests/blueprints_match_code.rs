@@ -6,7 +6,8 @@
 
 use std::path::Path;
 
-use crackle::telemetry::blueprint::{LAYOUTS, rbl_bytes};
+use crackle::telemetry::SCENE_ROOTS;
+use crackle::telemetry::blueprint::{LAYOUTS, rbl_bytes, run_layout};
 use crackle::telemetry::read::Recording;
 
 mod common;
@@ -45,4 +46,134 @@ fn blueprint_signature_sees_a_changed_layout() {
         signatures.push(Recording::open(&path).unwrap().blueprint_signature());
     }
     assert_ne!(signatures[0], signatures[1]);
+}
+
+/// `(view entity, class, title)` of every view in `values`.
+fn views(values: &[(String, String, String)]) -> Vec<(String, String, String)> {
+    let get = |entity: &str, component: &str| {
+        values
+            .iter()
+            .find(|(e, c, _)| e == entity && c == component)
+            .map(|(_, _, v)| v.clone())
+    };
+    values
+        .iter()
+        .filter(|(_, c, _)| c == "ViewBlueprint:class_identifier")
+        .map(|(e, _, class)| {
+            let title = get(e, "ViewBlueprint:display_name").unwrap_or_default();
+            (e.clone(), class.clone(), title)
+        })
+        .collect()
+}
+
+/// The blueprint values of a layout, read back from its `.rbl` bytes with Rerun's reader.
+fn read_back(
+    name: &str,
+    layout: fn() -> rerun::blueprint::Blueprint,
+) -> Vec<(String, String, String)> {
+    let dir = common::temp_dir("blueprint-read-back");
+    let path = dir.join(name);
+    std::fs::write(&path, rbl_bytes(&layout()).unwrap()).unwrap();
+    Recording::open(&path).unwrap().blueprint_values()
+}
+
+#[test]
+fn every_curve_opens_on_the_whole_run_against_strain() {
+    // What a user sees on opening a finished recording: each time-series view's x axis spans
+    // the whole run (not the viewer's default window behind the cursor), on the strain.
+    for (name, _, layout) in LAYOUTS {
+        let values = read_back(name, layout);
+        let time_series: Vec<_> = views(&values)
+            .into_iter()
+            .filter(|(_, class, _)| class == "TimeSeries")
+            .collect();
+        assert!(time_series.len() >= 3, "{name}: {time_series:?}");
+        for (view, _, title) in &time_series {
+            let range = values
+                .iter()
+                .find(|(e, c, _)| *e == format!("{view}/TimeAxis") && c == "TimeAxis:view_range")
+                .map(|(_, _, v)| v.as_str());
+            assert_eq!(
+                range,
+                Some("{start: {Infinite=}, end: {Infinite=}}"),
+                "{name}: the view {title:?} does not open on the whole run"
+            );
+        }
+        let panel = |component: &str| {
+            values
+                .iter()
+                .find(|(e, c, _)| e == "/time_panel" && c == component)
+                .map(|(_, _, v)| v.as_str())
+        };
+        assert_eq!(
+            panel("TimePanelBlueprint:timeline"),
+            Some("microstrain"),
+            "{name}"
+        );
+        // PlayState::Following: a live run shows its present.
+        assert_eq!(panel("TimePanelBlueprint:play_state"), Some("3"), "{name}");
+    }
+}
+
+#[test]
+fn the_default_layout_has_a_view_for_each_figure_of_the_paper() {
+    let values = read_back("run.rbl", run_layout);
+    let titles: Vec<String> = views(&values).into_iter().map(|(_, _, t)| t).collect();
+    for figure in ["3", "4", "5", "6", "7", "8", "9b", "10", "11"] {
+        assert!(
+            titles
+                .iter()
+                .any(|t| t.starts_with(&format!("Fig. {figure}:"))),
+            "no view titled after Fig. {figure}: {titles:#?}"
+        );
+    }
+    // Two views of Fig. 4: the fragments, and the two residues alone.
+    assert_eq!(
+        titles.iter().filter(|t| t.starts_with("Fig. 4:")).count(),
+        2
+    );
+    // A statistics panel that may be empty says when.
+    for t in titles.iter().filter(|t| t.contains("window")) {
+        assert!(
+            t.contains("empty below 200 bursts"),
+            "{t:?} does not say when it is empty"
+        );
+    }
+}
+
+#[test]
+fn the_3d_views_show_scenes_in_millimetres() {
+    // Every 3D view's contents lie under a scene root, and the CI run's recording gives each
+    // root a scale of 1 000 (metres shown as millimetres), so that the viewer frames a sample
+    // of any size crackle builds (the 0.4 mm CI sample opened as a dot in metres).
+    let values = read_back("run.rbl", run_layout);
+    let three_d: Vec<_> = views(&values)
+        .into_iter()
+        .filter(|(_, class, _)| class == "3D")
+        .collect();
+    assert!(three_d.len() >= 4, "{three_d:?}");
+    for (view, _, title) in &three_d {
+        let contents = values
+            .iter()
+            .find(|(e, c, _)| *e == format!("{view}/ViewContents") && c == "ViewContents:query")
+            .map(|(_, _, v)| v.clone())
+            .unwrap_or_default();
+        for query in contents.split(", ") {
+            assert!(
+                SCENE_ROOTS
+                    .iter()
+                    .any(|root| query.starts_with(&format!("/{root}/"))),
+                "{title:?} shows {query}, outside the scene roots {SCENE_ROOTS:?}"
+            );
+        }
+    }
+    let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference.rrd");
+    let recorded = Recording::open(&reference).unwrap().recording_values();
+    for root in SCENE_ROOTS {
+        let scale = recorded
+            .iter()
+            .find(|(e, c, _)| *e == format!("/{root}") && c == "Transform3D:scale")
+            .map(|(_, _, v)| v.as_str());
+        assert_eq!(scale, Some("[1000.0, 1000.0, 1000.0]"), "/{root}");
+    }
 }

@@ -417,7 +417,8 @@ pub(super) fn compress(
     let mut telemetry = match rec {
         None => None,
         Some(rec) => {
-            crackle::telemetry::blueprint::send_default(&rec)?;
+            crackle::telemetry::blueprint::send_default(&rec)
+                .map_err(|e| anyhow::anyhow!("cannot send the viewer layout: {e}"))?;
             Some(Telemetry::new(rec, &c, options.frames, config)?)
         }
     };

@@ -4,12 +4,16 @@
 
 use std::path::Path;
 
-use rerun::blueprint::components::PlayState;
+use rerun::blueprint::components::{PlayState, ViewClass};
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial2DView,
     Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
+use rerun::datatypes::TimeRange;
 use rerun::external::re_log_encoding::Encoder;
+use rerun::external::re_log_types::BlueprintActivationCommand;
+use rerun::external::re_sdk_types::blueprint::archetypes::{TimeAxis, ViewBlueprint};
+use rerun::log::{Chunk, LogMsg};
 use rerun::{RecordingStream, RecordingStreamBuilder, StoreKind};
 
 /// Application id of every crackle recording (a blueprint applies to recordings of the same
@@ -36,54 +40,66 @@ pub const LAYOUTS: [Layout; 2] = [
 ];
 
 fn stress() -> ContainerLike {
-    TimeSeriesView::new("Stress σ (MPa) and the implicit line")
+    TimeSeriesView::new("Fig. 3: stress σ (MPa) against strain, with the implicit line")
         .with_contents(["/curves/stress_mpa", "/curves/implicit_stress_mpa"])
         .into()
 }
 
 fn damage() -> ContainerLike {
-    TimeSeriesView::new("Damage d")
+    TimeSeriesView::new("Fig. 3: damage d against strain")
         .with_contents(["/curves/damage"])
         .into()
 }
 
 fn bursts() -> ContainerLike {
-    TimeSeriesView::new("Burst sizes Δ and their moving average")
+    TimeSeriesView::new("Fig. 6: burst sizes Δ and their moving average against strain")
         .with_contents(["/bursts/size", "/bursts/moving_average_size"])
         .into()
 }
 
 fn exponents() -> ContainerLike {
-    TimeSeriesView::new("ξ and b per 200-burst window (live; final; empty below 200 bursts)")
-        .with_contents([
-            "/stats/xi_window",
-            "/stats/b_window",
-            "/stats/final/xi_window",
-            "/stats/final/b_window",
-        ])
-        .into()
+    TimeSeriesView::new(
+        "Fig. 8: ξ and b per 200-burst window against strain (live; final; empty below 200 bursts)",
+    )
+    .with_contents([
+        "/stats/xi_window",
+        "/stats/b_window",
+        "/stats/final/xi_window",
+        "/stats/final/b_window",
+    ])
+    .into()
 }
 
 fn distances() -> ContainerLike {
-    TimeSeriesView::new("<Δr>/D0 and D2 per window")
+    TimeSeriesView::new("Fig. 10: <Δr>/D0 and D2 per window (empty below 200 bursts)")
         .with_contents(["/stats/mean_distance_d0", "/stats/d2_window"])
         .into()
 }
 
 fn waiting() -> ContainerLike {
-    TimeSeriesView::new("<t_w> (s) per window")
+    TimeSeriesView::new("Fig. 10: <t_w> (s) per window (empty below 200 bursts)")
         .with_contents(["/stats/mean_waiting_time_s"])
         .into()
 }
 
 fn correlation() -> ContainerLike {
-    Spatial2DView::new("C(r) of the latest window (log10 r/D0, log10 C)")
-        .with_contents(["/stats/correlation_integral"])
-        .into()
+    Spatial2DView::new(
+        "Fig. 11: C(r) of the latest window (log10 r/D0, log10 C; empty below 200 bursts)",
+    )
+    .with_contents(["/stats/correlation_integral"])
+    .into()
+}
+
+fn size_distributions() -> ContainerLike {
+    Spatial2DView::new(
+        "Fig. 7: p(Δ) per 200-burst window (log10 Δ, log10 p; blue first to yellow last; empty below 200 bursts)",
+    )
+    .with_contents(["/stats/final/size_distribution"])
+    .into()
 }
 
 fn fragment_masses() -> ContainerLike {
-    BarChartView::new("Fragments per logarithmic mass bin")
+    BarChartView::new("Fig. 5: fragments per logarithmic mass bin")
         .with_contents(["/fragments/mass_distribution"])
         .into()
 }
@@ -111,8 +127,14 @@ pub fn run_layout() -> Blueprint {
         Spatial3DView::new("Sample, breaks and bursts")
             .with_contents(["/sample/**"])
             .into(),
-        Spatial3DView::new("Fragments (reassembled)")
+        Spatial3DView::new("Fig. 4: fragments, reassembled, coloured by size")
             .with_contents(["/fragments/reassembled"])
+            .into(),
+        Spatial3DView::new("Fig. 4: the two residues (the band is the gap)")
+            .with_contents(["/fragments/residues/**"])
+            .into(),
+        Spatial3DView::new("Fig. 9b: bursts of Δ > 5, sized by Δ, blue early to yellow late")
+            .with_contents(["/bursts/final/positions"])
             .into(),
         Spatial3DView::new("Elastic check: displacements")
             .with_contents(["/elastic_check/**"])
@@ -129,6 +151,7 @@ pub fn run_layout() -> Blueprint {
         bursts(),
         exponents(),
         Tabs::new([
+            size_distributions(),
             distances(),
             waiting(),
             correlation(),
@@ -145,25 +168,49 @@ pub fn run_layout() -> Blueprint {
 pub fn statistics_layout() -> Blueprint {
     Blueprint::new(Horizontal::new([
         Vertical::new([bursts(), exponents(), distances()]).into(),
-        Vertical::new([waiting(), correlation(), fragment_masses()]).into(),
+        Vertical::new([
+            size_distributions(),
+            waiting(),
+            correlation(),
+            fragment_masses(),
+        ])
+        .into(),
     ]))
     .with_time_panel(time_panel())
 }
 
 /// Sends the default layout with `rec` (the viewer uses it until the user changes the
 /// layout, and "reset" brings it back).
-pub fn send_default(rec: &RecordingStream) -> Result<(), rerun::RecordingStreamError> {
-    run_layout().send(
-        rec,
-        BlueprintActivation {
+pub fn send_default(rec: &RecordingStream) -> Result<(), String> {
+    let messages = blueprint_messages(&run_layout())?;
+    let blueprint_id = messages
+        .first()
+        .map(|m| m.store_id().clone())
+        .ok_or("the blueprint has no message")?;
+    rec.send_blueprint(
+        messages,
+        BlueprintActivationCommand {
+            blueprint_id,
             make_active: true,
             make_default: true,
         },
-    )
+    );
+    Ok(())
 }
 
-/// The `.rbl` bytes of `blueprint`: its blueprint store alone, as the viewer saves one.
-pub fn rbl_bytes(blueprint: &Blueprint) -> Result<Vec<u8>, String> {
+/// The x axis of every time-series view: the whole run. The viewer's own default, while the
+/// time cursor follows the newest data, scrolls a window of about 2 000 units of the timeline
+/// behind the cursor, so that a finished run opened in it showed only its end; with the range
+/// from −∞ to +∞ a finished recording opens on the whole run and a live one grows with it.
+fn whole_run_axis() -> TimeAxis {
+    TimeAxis::new().with_view_range(TimeRange::EVERYTHING)
+}
+
+/// The messages of `blueprint`'s store (no activation command), with the view properties that
+/// the SDK's builder cannot set yet written beside them in the same store: [`whole_run_axis`]
+/// for each time-series view (a view's properties live at `view/<id>/<Archetype>`, and the
+/// builder's ids are random, so they are read back from its messages).
+fn blueprint_messages(blueprint: &Blueprint) -> Result<Vec<LogMsg>, String> {
     let (rec, storage) = RecordingStreamBuilder::new(APPLICATION_ID)
         .memory()
         .map_err(|e| e.to_string())?;
@@ -177,19 +224,60 @@ pub fn rbl_bytes(blueprint: &Blueprint) -> Result<Vec<u8>, String> {
         )
         .map_err(|e| e.to_string())?;
     rec.flush_blocking().map_err(|e| e.to_string())?;
-    let messages: Vec<_> = storage
+    let mut messages: Vec<LogMsg> = storage
         .take()
         .into_iter()
         .filter(|m| {
             m.store_id().kind() == StoreKind::Blueprint
-                && !matches!(
-                    m,
-                    rerun::external::re_log_types::LogMsg::BlueprintActivationCommand(_)
-                )
+                && !matches!(m, LogMsg::BlueprintActivationCommand(_))
         })
-        .map(Ok)
         .collect();
-    Encoder::encode(messages).map_err(|e| e.to_string())
+    let store = messages
+        .first()
+        .map(|m| m.store_id().clone())
+        .ok_or("the blueprint has no message")?;
+    let class = ViewBlueprint::descriptor_class_identifier().component;
+    let time_series: Vec<String> = messages
+        .iter()
+        .filter_map(|m| match m {
+            LogMsg::ArrowMsg(_, arrow) => Chunk::from_arrow_msg(arrow).ok(),
+            _ => None,
+        })
+        .filter(|chunk| {
+            chunk
+                .iter_component::<ViewClass>(class)
+                .any(|row| row.iter().any(|c| c.as_str() == TIME_SERIES_CLASS))
+        })
+        .map(|chunk| chunk.entity_path().to_string())
+        .collect();
+    let (props, props_storage) = RecordingStreamBuilder::new(APPLICATION_ID)
+        .recording_id(store.recording_id().clone())
+        .blueprint()
+        .memory()
+        .map_err(|e| e.to_string())?;
+    // The viewer reads blueprint data on this timeline.
+    props.set_time_sequence("blueprint", 0);
+    for view in &time_series {
+        props
+            .log(format!("{view}/TimeAxis"), &whole_run_axis())
+            .map_err(|e| e.to_string())?;
+    }
+    props.flush_blocking().map_err(|e| e.to_string())?;
+    messages.extend(
+        props_storage
+            .take()
+            .into_iter()
+            .filter(|m| matches!(m, LogMsg::ArrowMsg(..))),
+    );
+    Ok(messages)
+}
+
+/// The class identifier of Rerun's time-series view.
+const TIME_SERIES_CLASS: &str = "TimeSeries";
+
+/// The `.rbl` bytes of `blueprint`: its blueprint store alone, as the viewer saves one.
+pub fn rbl_bytes(blueprint: &Blueprint) -> Result<Vec<u8>, String> {
+    Encoder::encode(blueprint_messages(blueprint)?.into_iter().map(Ok)).map_err(|e| e.to_string())
 }
 
 /// Writes every layout of [`LAYOUTS`] into `dir`; returns the files written.

@@ -56,6 +56,17 @@ use crate::implicit::{ElasticCheck, ImplicitCheck};
 /// Errors of the recording (a sink that cannot be written).
 pub type TelemetryError = rerun::RecordingStreamError;
 
+/// The roots of the 3D scenes. Positions and radii are logged in metres; each root carries a
+/// static scale of 1 000, so that the views show millimetres. The viewer frames its 3D views
+/// and clips them near the eye in scene units suited to scenes of metres: a sample of a few
+/// millimetres (the `paper` one, 4.4 mm across) is framed, but a sub-millimetre one (the CI
+/// run's, 0.4 mm) opened as a dot, and an eye placed near it saw nothing. In millimetres
+/// every sample crackle builds is framed.
+pub const SCENE_ROOTS: [&str; 4] = ["sample", "fragments", "elastic_check", "bursts"];
+
+/// The scale of [`SCENE_ROOTS`]: scene units are millimetres.
+const MILLIMETRES_PER_METRE: f32 = 1000.0;
+
 /// The colour of burst `id`: a fixed, well-spread sequence of hues.
 fn burst_colour(id: u64) -> [u8; 3] {
     // Golden-angle hue steps, full saturation.
@@ -128,6 +139,9 @@ impl Telemetry {
                 _ => rerun::Color::from_rgb(212, 175, 55),
             })
             .collect();
+        for root in SCENE_ROOTS {
+            rec.log_static(root, &rerun::Transform3D::from_scale(MILLIMETRES_PER_METRE))?;
+        }
         rec.log_static(
             "sample/particles",
             &rerun::Points3D::update_fields()
@@ -454,6 +468,51 @@ impl Telemetry {
         self.send_series(run, "stats/final/b_window", &window_steps, &b[..n])
     }
 
+    /// Fig. 9b: the position of every burst of more than [`POSITION_MIN_SIZE`] beams (the mean
+    /// of its broken beams' midpoints), radius growing as `Δ^{1/3}`, coloured by its time in the
+    /// run (blue first, yellow last), logged once at the end.
+    fn log_burst_positions(&self, result: &RunResult) -> Result<(), TelemetryError> {
+        let shown: Vec<_> = result
+            .bursts
+            .iter()
+            .filter(|b| b.size > POSITION_MIN_SIZE)
+            .collect();
+        let last = result.bursts.len().max(2) - 1;
+        self.rec.log(
+            "bursts/final/positions",
+            &rerun::Points3D::new(shown.iter().map(|b| b.position.map(|x| x as f32)))
+                .with_radii(
+                    shown
+                        .iter()
+                        .map(|b| self.break_radius * (b.size as f32).cbrt()),
+                )
+                .with_colors(shown.iter().map(|b| time_colour(b.id as f64 / last as f64))),
+        )
+    }
+
+    /// Fig. 7: the size distribution `p(Δ)` of each window of `bursts.window` consecutive
+    /// bursts, as a line in (log10 Δ, log10 p) per window, blue for the first window to yellow
+    /// for the last: log-binned, [`SIZE_BINS_PER_DECADE`] bins per decade, `p` the bin's share
+    /// of the window's bursts over the bin's width in Δ.
+    fn log_size_distributions(&self, result: &RunResult) -> Result<(), TelemetryError> {
+        let w = self.params.window.max(1);
+        let windows: Vec<&[crate::analysis::bursts::Burst]> =
+            result.bursts.chunks_exact(w).collect();
+        if windows.is_empty() {
+            return Ok(());
+        }
+        let lines: Vec<Vec<[f32; 2]>> = windows
+            .iter()
+            .map(|window| size_distribution(window.iter().map(|b| b.size)))
+            .collect();
+        let last = windows.len().max(2) - 1;
+        self.rec.log(
+            "stats/final/size_distribution",
+            &rerun::LineStrips2D::new(lines)
+                .with_colors((0..windows.len()).map(|k| time_colour(k as f64 / last as f64))),
+        )
+    }
+
     /// Logs the end of the run: the last burst, the notable moments at their steps, the
     /// reassembled sample coloured by fragment size, the fragment mass distribution and the
     /// summary; then flushes.
@@ -536,6 +595,43 @@ impl Telemetry {
                 .with_radii(run.engine.bodies.radius.iter().map(|&r| r as f32))
                 .with_colors(colours),
         )?;
+        // Fig. 4's band: the two largest fragments alone (red, blue), at the same positions.
+        let residue = |rank: usize, colour: rerun::Color| {
+            let grains: Vec<usize> = (0..result.fragments.of_grain.len())
+                .filter(|&i| result.fragments.list[result.fragments.of_grain[i]].id == rank)
+                .collect();
+            let pos: Vec<[f32; 3]> = grains
+                .iter()
+                .map(|&i| {
+                    let p = run.initial_positions[i];
+                    [p.x as f32, p.y as f32, p.z as f32]
+                })
+                .collect();
+            let radii: Vec<f32> = grains
+                .iter()
+                .map(|&i| run.engine.bodies.radius[i] as f32)
+                .collect();
+            (pos, radii, colour)
+        };
+        for (path, (pos, radii, colour)) in [
+            (
+                "fragments/residues/largest",
+                residue(0, rerun::Color::from_rgb(210, 50, 40)),
+            ),
+            (
+                "fragments/residues/second",
+                residue(1, rerun::Color::from_rgb(50, 90, 210)),
+            ),
+        ] {
+            self.rec.log(
+                path,
+                &rerun::Points3D::new(pos)
+                    .with_radii(radii)
+                    .with_colors([colour]),
+            )?;
+        }
+        self.log_burst_positions(result)?;
+        self.log_size_distributions(result)?;
         self.rec.log(
             "fragments/mass_distribution",
             &rerun::BarChart::new(mass_histogram(
@@ -582,6 +678,54 @@ impl Drop for Telemetry {
 /// The longest a recording's final flush may take (what is still queued at the end of a run
 /// is written in well under a second; a writer that has failed never answers).
 pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
+
+/// Fig. 9b shows the bursts of more than this many beams.
+const POSITION_MIN_SIZE: usize = 5;
+
+/// Log bins per decade of Δ for Fig. 7's `p(Δ)`.
+const SIZE_BINS_PER_DECADE: f64 = 5.0;
+
+/// Blue at `t = 0` to yellow at `t = 1`: the order of bursts or windows in the run.
+fn time_colour(t: f64) -> rerun::Color {
+    let t = t.clamp(0.0, 1.0);
+    rerun::Color::from_rgb(
+        (40.0 + 215.0 * t) as u8,
+        (90.0 + 140.0 * t) as u8,
+        (220.0 * (1.0 - t) + 30.0 * t) as u8,
+    )
+}
+
+/// `(log10 Δ, log10 p(Δ))` of the sizes, log-binned from Δ = 1 with
+/// [`SIZE_BINS_PER_DECADE`] bins per decade (bin `k` holds `10^{k/n} ≤ Δ < 10^{(k+1)/n}`), `p`
+/// the fraction of the sizes in the bin over the number of integers it holds; empty bins are
+/// left out.
+fn size_distribution(sizes: impl Iterator<Item = usize>) -> Vec<[f32; 2]> {
+    let sizes: Vec<usize> = sizes.filter(|&s| s > 0).collect();
+    let n = SIZE_BINS_PER_DECADE;
+    let bin_of = |s: usize| ((s as f64).log10() * n + 1e-9).floor() as usize;
+    let bins = sizes.iter().map(|&s| bin_of(s) + 1).max().unwrap_or(0);
+    let mut counts = vec![0usize; bins];
+    for &s in &sizes {
+        counts[bin_of(s)] += 1;
+    }
+    let total = sizes.len() as f64;
+    counts
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| **c > 0)
+        .map(|(k, &c)| {
+            // The integers Δ inside [10^{k/n}, 10^{(k+1)/n}).
+            let lo = 10f64.powf(k as f64 / n).ceil();
+            let hi = 10f64.powf((k + 1) as f64 / n).ceil();
+            let width = (hi - lo).max(1.0);
+            let centre = (lo * (hi - 1.0).max(lo)).sqrt();
+            [
+                centre.log10() as f32,
+                (c as f64 / total / width).log10() as f32,
+            ]
+        })
+        .collect()
+}
 
 /// Fragments per bin of `log10(m/M)`, 4 bins per decade from the smallest fragment to the
 /// whole sample.
@@ -743,5 +887,43 @@ impl Observer for Telemetry {
             "curves/kinetic_energy_j",
             &rerun::Scalars::new([p.kinetic_energy_j]),
         );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::size_distribution;
+
+    #[test]
+    fn the_size_distribution_is_normalised_per_integer_size() {
+        // Bins of 5 per decade hold Δ = 1, 2 and 3 each alone: p is the share of the sizes.
+        let line = size_distribution([1, 1, 2, 3].into_iter());
+        let p: Vec<f64> = line.iter().map(|q| 10f64.powf(q[1] as f64)).collect();
+        assert_eq!(line.len(), 3);
+        for (got, want) in p.iter().zip([0.5, 0.25, 0.25]) {
+            assert!((got - want).abs() < 1e-6, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn the_size_distribution_of_a_power_law_has_its_exponent() {
+        // Counts ∝ Δ^-2 for Δ = 1..=2000: the log-binned p(Δ) falls with slope −2 (least
+        // squares over the bins; the binning's centres are geometric, so the slope is exact
+        // up to the rounding of counts).
+        let sizes: Vec<usize> = (1..=2000usize)
+            .flat_map(|d| std::iter::repeat_n(d, (4.0e6 / (d * d) as f64).round() as usize))
+            .collect();
+        let line = size_distribution(sizes.into_iter());
+        let n = line.len() as f64;
+        let (mx, my) = (
+            line.iter().map(|q| q[0] as f64).sum::<f64>() / n,
+            line.iter().map(|q| q[1] as f64).sum::<f64>() / n,
+        );
+        let slope = line
+            .iter()
+            .map(|q| (q[0] as f64 - mx) * (q[1] as f64 - my))
+            .sum::<f64>()
+            / line.iter().map(|q| (q[0] as f64 - mx).powi(2)).sum::<f64>();
+        assert!((slope + 2.0).abs() < 0.05, "slope {slope}");
     }
 }

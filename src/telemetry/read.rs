@@ -175,25 +175,29 @@ impl Recording {
         series.into_iter().collect()
     }
 
-    /// A canonical form of the blueprint stored in the file: one line per component value,
-    /// `entity | component | value`, with the random ids of containers and views replaced by
-    /// `<id>` (the root container's id bytes too), sorted. Two blueprints with the same layout give the same lines.
-    pub fn blueprint_signature(&self) -> Vec<String> {
-        let mut lines = Vec::new();
+    /// The blueprint stored in the file, one `(entity, component, value)` per component value
+    /// (values as Arrow's formatter writes them, a list's items joined by `, `), in the order
+    /// of its chunks.
+    pub fn blueprint_values(&self) -> Vec<(String, String, String)> {
+        self.values(StoreKind::Blueprint)
+    }
+
+    /// The same for the recording's static data and its data at every time, in the order of
+    /// its chunks (a test reads a transform or a colour back with it).
+    pub fn recording_values(&self) -> Vec<(String, String, String)> {
+        self.values(StoreKind::Recording)
+    }
+
+    fn values(&self, kind: StoreKind) -> Vec<(String, String, String)> {
+        let mut values_out = Vec::new();
         let options = FormatOptions::default();
-        for chunk in self
-            .of_kind(StoreKind::Blueprint)
-            .flat_map(|s| s.iter_physical_chunks())
-        {
-            let entity = mask_ids(&chunk.entity_path().to_string());
+        for chunk in self.of_kind(kind).flat_map(|s| s.iter_physical_chunks()) {
+            let entity = chunk.entity_path().to_string();
             for column in chunk.components().0.values() {
                 let name = column.descriptor.component.as_str().to_string();
                 let list = &column.list_array;
                 for row in 0..list.len() {
-                    // The root container is referred to by its raw id bytes.
-                    let value = if name.ends_with(":root_container") {
-                        "<id>".to_string()
-                    } else if list.is_null(row) {
+                    let value = if list.is_null(row) {
                         "null".to_string()
                     } else {
                         let values = list.value(row);
@@ -205,10 +209,31 @@ impl Recording {
                             Err(e) => format!("<unformattable: {e}>"),
                         }
                     };
-                    lines.push(format!("{entity} | {name} | {}", mask_ids(&value)));
+                    values_out.push((entity.clone(), name.clone(), value));
                 }
             }
         }
+        values_out
+    }
+
+    /// A canonical form of the blueprint stored in the file: one line per component value,
+    /// `entity | component | value`, with the random ids of containers and views replaced by
+    /// `<id>` (the root container's id bytes too), sorted. Two blueprints with the same layout
+    /// give the same lines.
+    pub fn blueprint_signature(&self) -> Vec<String> {
+        let mut lines: Vec<String> = self
+            .blueprint_values()
+            .into_iter()
+            .map(|(entity, name, value)| {
+                // The root container is referred to by its raw id bytes.
+                let value = if name.ends_with(":root_container") {
+                    "<id>".to_string()
+                } else {
+                    mask_ids(&value)
+                };
+                format!("{} | {name} | {value}", mask_ids(&entity))
+            })
+            .collect();
         lines.sort();
         lines
     }
