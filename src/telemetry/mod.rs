@@ -469,7 +469,7 @@ impl Telemetry {
     }
 
     /// Fig. 9b: the position of every burst of more than [`POSITION_MIN_SIZE`] beams (the mean
-    /// of its broken beams' midpoints), radius growing as `Δ^{1/3}`, coloured by its time in the
+    /// of its broken beams' midpoints), radius `R_min Δ^{1/3} / 2`, coloured by its time in the
     /// run (blue first, yellow last), logged once at the end.
     fn log_burst_positions(&self, result: &RunResult) -> Result<(), TelemetryError> {
         let shown: Vec<_> = result
@@ -481,10 +481,12 @@ impl Telemetry {
         self.rec.log(
             "bursts/final/positions",
             &rerun::Points3D::new(shown.iter().map(|b| b.position.map(|x| x as f32)))
+                // Half a smallest radius per Δ^{1/3} (`break_radius` is two): the largest
+                // bursts a few grains across, so that the many small ones stay in view.
                 .with_radii(
                     shown
                         .iter()
-                        .map(|b| self.break_radius * (b.size as f32).cbrt()),
+                        .map(|b| 0.25 * self.break_radius * (b.size as f32).cbrt()),
                 )
                 .with_colors(shown.iter().map(|b| time_colour(b.id as f64 / last as f64))),
         )
