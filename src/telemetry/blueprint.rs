@@ -40,8 +40,12 @@ pub const LAYOUTS: [Layout; 2] = [
 ];
 
 fn stress() -> ContainerLike {
-    TimeSeriesView::new("Fig. 3: stress σ (MPa) against strain, with the implicit line")
-        .with_contents(["/curves/stress_mpa", "/curves/implicit_stress_mpa"])
+    TimeSeriesView::new("Fig. 3: stress σ (MPa) against strain, the implicit line, ε0, σ_Y and σ_c")
+        .with_contents([
+            "/curves/stress_mpa",
+            "/curves/implicit_stress_mpa",
+            "/curves/markers/**",
+        ])
         .into()
 }
 

@@ -14,6 +14,8 @@
 //! - `curves/stress_mpa`, `curves/damage`, `curves/strain`, `curves/kinetic_energy_j`: the
 //!   stress–strain curve's columns; `curves/implicit_stress_mpa`: the implicit quasi-static
 //!   line `E_implicit ε` (while it is within 1.5× the largest stress so far);
+//!   `curves/markers/first_break`, `…/yield`, `…/peak`: at the end, the curve's point at ε0,
+//!   the yield point and the peak, drawn as markers (Fig. 3);
 //! - `bursts/size`, `bursts/moving_average_size`: each burst's size Δ when it closes, and the
 //!   mean over the last `bursts.moving_average` (50);
 //! - `stats/xi_window`, `stats/b_window`, `stats/mean_distance_d0`,
@@ -515,6 +517,37 @@ impl Telemetry {
         )
     }
 
+    /// Fig. 3's markers on σ(ε): the first break ε0, the yield point σ_Y and the peak σ_c,
+    /// each a point of the curve (MPa) at its own step under `curves/markers/`, drawn as a
+    /// marker instead of a line.
+    fn log_markers(&self, run: &Compression, result: &RunResult) -> Result<(), TelemetryError> {
+        let s = &result.summary;
+        for (name, strain) in [
+            ("first_break", s.first_break_strain),
+            ("yield", s.yield_strain),
+            ("peak", s.peak_strain),
+        ] {
+            let Some(point) = strain
+                .is_finite()
+                .then(|| result.record.curve.iter().find(|p| p.strain >= strain))
+                .flatten()
+            else {
+                continue;
+            };
+            let path = format!("curves/markers/{name}");
+            self.rec.log_static(
+                path.as_str(),
+                &rerun::SeriesPoints::new()
+                    .with_names([name])
+                    .with_marker_sizes([6.0]),
+            )?;
+            self.set_time_at(run, point.step);
+            self.rec
+                .log(path, &rerun::Scalars::new([point.stress_pa * 1e-6]))?;
+        }
+        Ok(())
+    }
+
     /// Logs the end of the run: the last burst, the notable moments at their steps, the
     /// reassembled sample coloured by fragment size, the fragment mass distribution and the
     /// summary; then flushes.
@@ -545,6 +578,7 @@ impl Telemetry {
                 )?;
             }
         }
+        self.log_markers(run, result)?;
         self.set_time(run);
         self.log_particles(run)?;
         self.rec.log(
