@@ -67,11 +67,13 @@ fn views(values: &[(String, String, String)]) -> Vec<(String, String, String)> {
 }
 
 /// The blueprint values of a layout, read back from its `.rbl` bytes with Rerun's reader.
+/// `test` names the caller's folder (the tests run in parallel).
 fn read_back(
+    test: &str,
     name: &str,
     layout: fn() -> rerun::blueprint::Blueprint,
 ) -> Vec<(String, String, String)> {
-    let dir = common::temp_dir("blueprint-read-back");
+    let dir = common::temp_dir(&format!("blueprint-read-back-{test}"));
     let path = dir.join(name);
     std::fs::write(&path, rbl_bytes(&layout()).unwrap()).unwrap();
     Recording::open(&path).unwrap().blueprint_values()
@@ -82,7 +84,7 @@ fn every_curve_opens_on_the_whole_run_against_strain() {
     // What a user sees on opening a finished recording: each time-series view's x axis spans
     // the whole run (not the viewer's default window behind the cursor), on the strain.
     for (name, _, layout) in LAYOUTS {
-        let values = read_back(name, layout);
+        let values = read_back("whole-run", name, layout);
         let time_series: Vec<_> = views(&values)
             .into_iter()
             .filter(|(_, class, _)| class == "TimeSeries")
@@ -117,7 +119,7 @@ fn every_curve_opens_on_the_whole_run_against_strain() {
 
 #[test]
 fn the_default_layout_has_a_view_for_each_figure_of_the_paper() {
-    let values = read_back("run.rbl", run_layout);
+    let values = read_back("figures", "run.rbl", run_layout);
     let titles: Vec<String> = views(&values).into_iter().map(|(_, _, t)| t).collect();
     for figure in ["3", "4", "5", "6", "7", "8", "9b", "10", "11"] {
         assert!(
@@ -146,7 +148,7 @@ fn the_3d_views_show_scenes_in_millimetres() {
     // Every 3D view's contents lie under a scene root, and the CI run's recording gives each
     // root a scale of 1 000 (metres shown as millimetres), so that the viewer frames a sample
     // of any size crackle builds (the 0.4 mm CI sample opened as a dot in metres).
-    let values = read_back("run.rbl", run_layout);
+    let values = read_back("millimetres", "run.rbl", run_layout);
     let three_d: Vec<_> = views(&values)
         .into_iter()
         .filter(|(_, class, _)| class == "3D")
