@@ -6,9 +6,9 @@
 
 use std::path::Path;
 
-use crackle::telemetry::SCENE_ROOTS;
 use crackle::telemetry::blueprint::{LAYOUTS, rbl_bytes, run_layout};
 use crackle::telemetry::read::Recording;
+use crackle::telemetry::{BREAKS, SCENE_ROOTS, TIMELINES};
 
 mod common;
 
@@ -166,6 +166,26 @@ fn the_3d_views_show_scenes_in_millimetres() {
                     .iter()
                     .any(|root| query.starts_with(&format!("/{root}/"))),
                 "{title:?} shows {query}, outside the scene roots {SCENE_ROOTS:?}"
+            );
+        }
+    }
+    // Each step's breaks are logged at that step to one entity: every 3D view shows it from
+    // the start of the run to the time cursor, on every timeline.
+    for (view, _, title) in &three_d {
+        let ranges = values
+            .iter()
+            .find(|(e, c, _)| {
+                *e == format!("{view}/ViewContents/overrides/{BREAKS}/visualizers")
+                    && c == "VisibleTimeRanges:ranges"
+            })
+            .map(|(_, _, v)| v.clone())
+            .unwrap_or_else(|| panic!("{title:?}: no visible time range for /{BREAKS}"));
+        for timeline in TIMELINES {
+            assert!(
+                ranges.contains(&format!(
+                    "{{timeline: {timeline}, range: {{start: {{Infinite=}}, end: {{CursorRelative=0}}}}}}"
+                )),
+                "{title:?}: {ranges}"
             );
         }
     }

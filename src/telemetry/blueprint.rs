@@ -4,17 +4,21 @@
 
 use std::path::Path;
 
-use rerun::blueprint::components::{PlayState, ViewClass};
+use rerun::blueprint::components::{PlayState, ViewClass, VisibleTimeRange};
 use rerun::blueprint::{
     BarChartView, Blueprint, BlueprintActivation, ContainerLike, Horizontal, Spatial2DView,
     Spatial3DView, Tabs, TextDocumentView, TextLogView, TimePanel, TimeSeriesView, Vertical,
 };
-use rerun::datatypes::TimeRange;
+use rerun::datatypes::{TimeRange, TimeRangeBoundary};
 use rerun::external::re_log_encoding::Encoder;
 use rerun::external::re_log_types::BlueprintActivationCommand;
-use rerun::external::re_sdk_types::blueprint::archetypes::{TimeAxis, ViewBlueprint};
+use rerun::external::re_sdk_types::blueprint::archetypes::{
+    TimeAxis, ViewBlueprint, ViewContents, VisibleTimeRanges,
+};
 use rerun::log::{Chunk, LogMsg};
-use rerun::{RecordingStream, RecordingStreamBuilder, StoreKind};
+use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, StoreKind};
+
+use super::{BREAKS, TIMELINES};
 
 /// Application id of every crackle recording (a blueprint applies to recordings of the same
 /// application).
@@ -210,9 +214,25 @@ fn whole_run_axis() -> TimeAxis {
     TimeAxis::new().with_view_range(TimeRange::EVERYTHING)
 }
 
+/// The visible time range of [`BREAKS`] in a 3D view: from the start of the run to the time
+/// cursor, on each of the recording's timelines. The breaks of each step are logged at that
+/// step to one entity; by default a 3D view shows an entity's latest data only, so without
+/// this range the view would show the last step's breaks alone.
+fn breaks_so_far() -> VisibleTimeRanges {
+    VisibleTimeRanges::new(TIMELINES.map(|timeline| {
+        VisibleTimeRange(rerun::datatypes::VisibleTimeRange {
+            timeline: timeline.into(),
+            range: TimeRange {
+                start: TimeRangeBoundary::Infinite,
+                end: TimeRangeBoundary::AT_CURSOR,
+            },
+        })
+    }))
+}
+
 /// The messages of `blueprint`'s store (no activation command), with the view properties that
 /// the SDK's builder cannot set yet written beside them in the same store: [`whole_run_axis`]
-/// for each time-series view (a view's properties live at `view/<id>/<Archetype>`, and the
+/// for each time-series view and [`breaks_so_far`] for the breaks in each 3D view (a view's properties live at `view/<id>/<Archetype>`, and the
 /// builder's ids are random, so they are read back from its messages).
 fn blueprint_messages(blueprint: &Blueprint) -> Result<Vec<LogMsg>, String> {
     let (rec, storage) = RecordingStreamBuilder::new(APPLICATION_ID)
@@ -241,19 +261,23 @@ fn blueprint_messages(blueprint: &Blueprint) -> Result<Vec<LogMsg>, String> {
         .map(|m| m.store_id().clone())
         .ok_or("the blueprint has no message")?;
     let class = ViewBlueprint::descriptor_class_identifier().component;
-    let time_series: Vec<String> = messages
-        .iter()
-        .filter_map(|m| match m {
-            LogMsg::ArrowMsg(_, arrow) => Chunk::from_arrow_msg(arrow).ok(),
-            _ => None,
-        })
-        .filter(|chunk| {
-            chunk
-                .iter_component::<ViewClass>(class)
-                .any(|row| row.iter().any(|c| c.as_str() == TIME_SERIES_CLASS))
-        })
-        .map(|chunk| chunk.entity_path().to_string())
-        .collect();
+    let views_of = |wanted: &str| -> Vec<String> {
+        messages
+            .iter()
+            .filter_map(|m| match m {
+                LogMsg::ArrowMsg(_, arrow) => Chunk::from_arrow_msg(arrow).ok(),
+                _ => None,
+            })
+            .filter(|chunk| {
+                chunk
+                    .iter_component::<ViewClass>(class)
+                    .any(|row| row.iter().any(|c| c.as_str() == wanted))
+            })
+            .map(|chunk| chunk.entity_path().to_string())
+            .collect()
+    };
+    let time_series = views_of(TIME_SERIES_CLASS);
+    let spatial = views_of(SPATIAL_3D_CLASS);
     let (props, props_storage) = RecordingStreamBuilder::new(APPLICATION_ID)
         .recording_id(store.recording_id().clone())
         .blueprint()
@@ -264,6 +288,20 @@ fn blueprint_messages(blueprint: &Blueprint) -> Result<Vec<LogMsg>, String> {
     for view in &time_series {
         props
             .log(format!("{view}/TimeAxis"), &whole_run_axis())
+            .map_err(|e| e.to_string())?;
+    }
+    let breaks = EntityPath::from(format!("/{BREAKS}"));
+    for view in &spatial {
+        let id = view
+            .rsplit('/')
+            .next()
+            .and_then(|id| uuid::Uuid::parse_str(id).ok())
+            .ok_or_else(|| format!("a view path without an id: {view}"))?;
+        props
+            .log(
+                ViewContents::blueprint_base_visualizer_path_for_entity(id, &breaks),
+                &breaks_so_far(),
+            )
             .map_err(|e| e.to_string())?;
     }
     props.flush_blocking().map_err(|e| e.to_string())?;
@@ -278,6 +316,9 @@ fn blueprint_messages(blueprint: &Blueprint) -> Result<Vec<LogMsg>, String> {
 
 /// The class identifier of Rerun's time-series view.
 const TIME_SERIES_CLASS: &str = "TimeSeries";
+
+/// The class identifier of Rerun's 3D view.
+const SPATIAL_3D_CLASS: &str = "3D";
 
 /// The `.rbl` bytes of `blueprint`: its blueprint store alone, as the viewer saves one.
 pub fn rbl_bytes(blueprint: &Blueprint) -> Result<Vec<u8>, String> {

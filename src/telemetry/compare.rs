@@ -4,9 +4,9 @@
 //! From each recording: σ(ε) (`curves/stress_mpa` against `curves/strain`), its peak and the
 //! modulus (slope between 10 % and 50 % of the peak, as in summary.json), the broken beams
 //! and bursts of the burst table (`bursts/final/size`; in a recording without it, the live
-//! `bursts/size` and the entities `sample/breaks/b*`), `stats/xi_all` and the
-//! windowed `stats/xi_window` series; and the set of entities (burst entities counted, not
-//! listed).
+//! `bursts/size`), `stats/xi_all` and the
+//! windowed `stats/xi_window` series; and the set of entities (an older recording's
+//! per-burst entities folded into one).
 
 use serde::Serialize;
 
@@ -60,24 +60,25 @@ pub fn digest(rec: &Recording) -> Result<RecordingDigest, crate::Error> {
     }
     let (eps, sig): (Vec<f64>, Vec<f64>) = curve.iter().copied().unzip();
     let reading = read_curve(&eps, &sig, 0.1, 0.5, 0.02);
-    let mut bursts = 0usize;
-    let mut entities = std::collections::BTreeSet::new();
-    for e in rec.entities() {
-        if e.starts_with("/sample/breaks/b") {
-            bursts += 1;
-            entities.insert("/sample/breaks/b*".to_string());
-        } else {
-            entities.insert(e);
-        }
-    }
+    // Older recordings logged one entity per burst, `sample/breaks/bNNNNNN`, where crackle now
+    // logs the one `sample/breaks`: folded into one name, so that their lists stay short.
+    let entities = rec
+        .entities()
+        .into_iter()
+        .map(|e| {
+            if e.starts_with("/sample/breaks/b") {
+                "/sample/breaks/b*".to_string()
+            } else {
+                e
+            }
+        })
+        .collect();
     // The burst table's bursts where the recording has them (a finished run), else the
-    // live ones (a run cut short, or a recording of an older crackle).
+    // live ones, one size per burst as it closed (a run cut short).
     let table = rec.scalars("/bursts/final/size");
     let (bursts, broken_beams) = if table.is_empty() {
-        (
-            bursts as f64,
-            rec.scalars("/bursts/size").iter().map(|(_, v)| v).sum(),
-        )
+        let live = rec.scalars("/bursts/size");
+        (live.len() as f64, live.iter().map(|(_, v)| v).sum())
     } else {
         (table.len() as f64, table.iter().map(|(_, v)| v).sum())
     };

@@ -5,10 +5,10 @@
 //!
 //! - `sample/particles`: grain centres with their radii (radii and colours logged once,
 //!   static; positions every `frame_every` steps), the clamped layers in gold;
-//! - `sample/breaks/bNNNNNN`: the midpoints of the beams broken in burst NNNNNN, at their
-//!   break steps, in the burst's colour (one entity per burst, so that the 3D view keeps every
-//!   burst up to the time cursor); bursts are numbered live with the `t_c` rule of the burst
-//!   table;
+//! - `sample/breaks`: the midpoints of the beams broken at each step, at that step, in their
+//!   burst's colour (bursts numbered live with the `t_c` rule of the burst table); one entity
+//!   for the whole run, which the layout shows with a visible time range from the start to
+//!   the time cursor, so that the 3D view keeps every break up to the cursor;
 //! - `sample/burst_centres`: every closed burst's centre, radius growing as `Δ^{1/3}`,
 //!   coloured by its strain (blue early, yellow late);
 //! - `curves/stress_mpa`, `curves/damage`, `curves/strain`, `curves/kinetic_energy_j`: the
@@ -66,6 +66,12 @@ pub type TelemetryError = rerun::RecordingStreamError;
 /// every sample crackle builds is framed.
 pub const SCENE_ROOTS: [&str; 4] = ["sample", "fragments", "elastic_check", "bursts"];
 
+/// The recording's timelines: steps taken, simulated time (s), strain × 10⁶.
+pub const TIMELINES: [&str; 3] = ["step", "time", "microstrain"];
+
+/// The entity of the broken beams' midpoints (the layout shows all of it up to the cursor).
+pub const BREAKS: &str = "sample/breaks";
+
 /// The scale of [`SCENE_ROOTS`]: scene units are millimetres.
 const MILLIMETRES_PER_METRE: f32 = 1000.0;
 
@@ -92,7 +98,8 @@ struct OpenBurst {
     last: u64,
     energy_j: f64,
     centre_sum: Vector3<f64>,
-    points: Vec<[f32; 3]>,
+    /// Beams broken in it so far.
+    size: usize,
 }
 
 /// Streams a compression run to a recording.
@@ -220,14 +227,7 @@ impl Telemetry {
             return Ok(());
         };
         self.set_time_at(run, b.last);
-        let size = b.points.len();
-        let c = burst_colour(b.id);
-        self.rec.log(
-            format!("sample/breaks/b{:06}", b.id),
-            &rerun::Points3D::new(b.points)
-                .with_radii([self.break_radius])
-                .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])]),
-        )?;
+        let size = b.size;
         let mid = 0.5 * (b.first + b.last) as f64;
         let strain = run.strain_at(mid);
         let centre = b.centre_sum / size as f64;
@@ -857,7 +857,7 @@ impl Observer for Telemetry {
                         last: step,
                         energy_j: 0.0,
                         centre_sum: Vector3::zeros(),
-                        points: Vec::new(),
+                        size: 0,
                     })
                 }
             };
@@ -870,10 +870,10 @@ impl Observer for Telemetry {
                 open.energy_j += b.energy_j;
                 open.centre_sum += Vector3::from(b.midpoint);
             }
-            open.points.extend_from_slice(&new);
+            open.size += new.len();
             let c = burst_colour(open.id);
             let _ = self.rec.log(
-                format!("sample/breaks/b{:06}", open.id),
+                BREAKS,
                 &rerun::Points3D::new(new)
                     .with_radii([self.break_radius])
                     .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])]),
