@@ -50,23 +50,37 @@ fn blueprint_signature_sees_a_changed_layout() {
 
 /// `(view entity, class, title)` of every view in `values`.
 fn views(values: &[(String, String, String)]) -> Vec<(String, String, String)> {
-    let get = |entity: &str, component: &str| {
-        values
-            .iter()
-            .find(|(e, c, _)| e == entity && c == component)
-            .map(|(_, _, v)| v.clone())
-    };
     values
         .iter()
         .filter(|(_, c, _)| c == "ViewBlueprint:class_identifier")
         .map(|(e, _, class)| {
-            let title = get(e, "ViewBlueprint:display_name").unwrap_or_default();
-            (e.clone(), class.clone(), title)
+            let title = value(values, e, "ViewBlueprint:display_name").unwrap_or_default();
+            (e.clone(), class.clone(), title.to_string())
         })
         .collect()
 }
 
-/// The blueprint values of a layout, read back from its `.rbl` bytes with Rerun's reader.
+/// The views of `class` in `values`, as `(view entity, title)`.
+fn views_of(values: &[(String, String, String)], class: &str) -> Vec<(String, String)> {
+    views(values)
+        .into_iter()
+        .filter(|(_, c, _)| c == class)
+        .map(|(view, _, title)| (view, title))
+        .collect()
+}
+
+/// The value of `component` at `entity` in `values`.
+fn value<'a>(
+    values: &'a [(String, String, String)],
+    entity: &str,
+    component: &str,
+) -> Option<&'a str> {
+    values
+        .iter()
+        .find(|(e, c, _)| e == entity && c == component)
+        .map(|(_, _, v)| v.as_str())
+}
+
 /// `test` names the caller's folder (the tests run in parallel).
 fn read_back(
     test: &str,
@@ -85,28 +99,17 @@ fn every_curve_opens_on_the_whole_run_against_strain() {
     // the whole run (not the viewer's default window behind the cursor), on the strain.
     for (name, _, layout) in LAYOUTS {
         let values = read_back("whole-run", name, layout);
-        let time_series: Vec<_> = views(&values)
-            .into_iter()
-            .filter(|(_, class, _)| class == "TimeSeries")
-            .collect();
+        let time_series = views_of(&values, "TimeSeries");
         assert!(time_series.len() >= 3, "{name}: {time_series:?}");
-        for (view, _, title) in &time_series {
-            let range = values
-                .iter()
-                .find(|(e, c, _)| *e == format!("{view}/TimeAxis") && c == "TimeAxis:view_range")
-                .map(|(_, _, v)| v.as_str());
+        for (view, title) in &time_series {
+            let range = value(&values, &format!("{view}/TimeAxis"), "TimeAxis:view_range");
             assert_eq!(
                 range,
                 Some("{start: {Infinite=}, end: {Infinite=}}"),
                 "{name}: the view {title:?} does not open on the whole run"
             );
         }
-        let panel = |component: &str| {
-            values
-                .iter()
-                .find(|(e, c, _)| e == "/time_panel" && c == component)
-                .map(|(_, _, v)| v.as_str())
-        };
+        let panel = |component: &str| value(&values, "/time_panel", component);
         assert_eq!(
             panel("TimePanelBlueprint:timeline"),
             Some("microstrain"),
@@ -149,17 +152,15 @@ fn the_3d_views_show_scenes_in_millimetres() {
     // root a scale of 1 000 (metres shown as millimetres), so that the viewer frames a sample
     // of any size crackle builds (the 0.4 mm CI sample opened as a dot in metres).
     let values = read_back("millimetres", "run.rbl", run_layout);
-    let three_d: Vec<_> = views(&values)
-        .into_iter()
-        .filter(|(_, class, _)| class == "3D")
-        .collect();
+    let three_d = views_of(&values, "3D");
     assert!(three_d.len() >= 4, "{three_d:?}");
-    for (view, _, title) in &three_d {
-        let contents = values
-            .iter()
-            .find(|(e, c, _)| *e == format!("{view}/ViewContents") && c == "ViewContents:query")
-            .map(|(_, _, v)| v.clone())
-            .unwrap_or_default();
+    for (view, title) in &three_d {
+        let contents = value(
+            &values,
+            &format!("{view}/ViewContents"),
+            "ViewContents:query",
+        )
+        .unwrap_or_default();
         for query in contents.split(", ") {
             assert!(
                 SCENE_ROOTS
@@ -171,15 +172,13 @@ fn the_3d_views_show_scenes_in_millimetres() {
     }
     // Each step's breaks are logged at that step to one entity: every 3D view shows it from
     // the start of the run to the time cursor, on every timeline.
-    for (view, _, title) in &three_d {
-        let ranges = values
-            .iter()
-            .find(|(e, c, _)| {
-                *e == format!("{view}/ViewContents/overrides/{BREAKS}/visualizers")
-                    && c == "VisibleTimeRanges:ranges"
-            })
-            .map(|(_, _, v)| v.clone())
-            .unwrap_or_else(|| panic!("{title:?}: no visible time range for /{BREAKS}"));
+    for (view, title) in &three_d {
+        let ranges = value(
+            &values,
+            &format!("{view}/ViewContents/overrides/{BREAKS}/visualizers"),
+            "VisibleTimeRanges:ranges",
+        )
+        .unwrap_or_else(|| panic!("{title:?}: no visible time range for /{BREAKS}"));
         for timeline in TIMELINES {
             assert!(
                 ranges.contains(&format!(
@@ -192,10 +191,7 @@ fn the_3d_views_show_scenes_in_millimetres() {
     let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference.rrd");
     let recorded = Recording::open(&reference).unwrap().recording_values();
     for root in SCENE_ROOTS {
-        let scale = recorded
-            .iter()
-            .find(|(e, c, _)| *e == format!("/{root}") && c == "Transform3D:scale")
-            .map(|(_, _, v)| v.as_str());
+        let scale = value(&recorded, &format!("/{root}"), "Transform3D:scale");
         assert_eq!(scale, Some("[1000.0, 1000.0, 1000.0]"), "/{root}");
     }
 }
