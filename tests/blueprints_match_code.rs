@@ -81,6 +81,7 @@ fn value<'a>(
         .map(|(_, _, v)| v.as_str())
 }
 
+/// The blueprint values of a layout, read back from its `.rbl` bytes with Rerun's reader;
 /// `test` names the caller's folder (the tests run in parallel).
 fn read_back(
     test: &str,
