@@ -17,6 +17,7 @@ use crackle::sample::sediment;
 use serde::{Deserialize, Serialize};
 
 use super::Common;
+use super::progress::Reporter;
 use super::run::{RunOptions, compress};
 
 #[derive(Debug, Args)]
@@ -296,7 +297,13 @@ fn run_sample(job: &Job, options: &SampleOptions) -> Result<String> {
     let mut config = job.config.clone();
     config.seed = seed;
     config.threads = 1;
-    let (packing, report) = sediment(&config, &mut Silent);
+    // Progress as lines, each naming the sample: several samples run at once.
+    let mut progress: Box<dyn crackle::progress::Progress> = if options.quiet {
+        Box::new(Silent)
+    } else {
+        Box::new(Reporter::lines(format!("{} (seed {seed}) ", job.label)))
+    };
+    let (packing, report) = sediment(&config, progress.as_mut());
     let stats = crackle::sample::packing_stats(&packing, &config);
     let meta = crackle::io::PackingMeta {
         crackle_version: env!("CARGO_PKG_VERSION"),
@@ -339,7 +346,7 @@ fn run_sample(job: &Job, options: &SampleOptions) -> Result<String> {
         dir,
         rec,
         &run_options,
-        &mut Silent,
+        progress.as_mut(),
     )?;
     if let Some(d) = outcome.divergence {
         return Err(crackle::Error::Diverged(d.to_string()).into());

@@ -10,8 +10,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 pub enum Reporter {
     /// A bar on a terminal.
     Bar(Option<ProgressBar>),
-    /// Lines: stage, total, last tenth printed, start time.
+    /// Lines: what they start with, stage, total, last tenth printed, start time.
     Lines {
+        prefix: String,
         stage: String,
         total: u64,
         last_tenth: u64,
@@ -29,12 +30,19 @@ impl Reporter {
         } else if std::io::stderr().is_terminal() {
             Reporter::Bar(None)
         } else {
-            Reporter::Lines {
-                stage: String::new(),
-                total: 1,
-                last_tenth: 0,
-                started: Instant::now(),
-            }
+            Self::lines(String::new())
+        }
+    }
+
+    /// Lines even on a terminal, each starting with `prefix`: for work that runs beside
+    /// other work (an ensemble's samples), whose bars would overwrite each other.
+    pub fn lines(prefix: String) -> Self {
+        Reporter::Lines {
+            prefix,
+            stage: String::new(),
+            total: 1,
+            last_tenth: 0,
+            started: Instant::now(),
         }
     }
 }
@@ -55,16 +63,17 @@ impl crackle::progress::Progress for Reporter {
                 *bar = Some(b);
             }
             Reporter::Lines {
+                prefix,
                 stage: s,
                 total: t,
                 last_tenth,
                 started,
             } => {
-                *s = stage.to_string();
+                *s = format!("{prefix}{stage}");
                 *t = total.max(1);
                 *last_tenth = 0;
                 *started = Instant::now();
-                eprintln!("{stage}: started");
+                eprintln!("{s}: started");
             }
             Reporter::Quiet => {}
         }
@@ -81,6 +90,7 @@ impl crackle::progress::Progress for Reporter {
                 total,
                 last_tenth,
                 started,
+                ..
             } => {
                 let tenth = done * 10 / *total;
                 if tenth > *last_tenth && tenth < 10 {
