@@ -394,7 +394,7 @@ impl Default for CompressionConfig {
         CompressionConfig {
             strain_per_step: 4.5e-8,
             layer_thickness_rmax: 2.0,
-            dt_fraction: 0.1,
+            dt_fraction: crate::engine::DEFAULT_DT_FRACTION,
             ramp_transits: 1.0,
             beam_damping_ratio: 0.05,
             beam_damping_rotation: true,

@@ -186,6 +186,11 @@ pub enum Integrator {
     Verlet,
 }
 
+/// The default time step as a fraction of `2/ω_max`: the one value behind both
+/// [`EngineParams::default`] and `compression.dt_fraction` (docs/performance.md, "What sets
+/// the time step", says what it buys).
+pub const DEFAULT_DT_FRACTION: f64 = 0.1;
+
 /// Parameters of the bonded dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineParams {
@@ -218,7 +223,7 @@ pub struct EngineParams {
 impl Default for EngineParams {
     fn default() -> Self {
         EngineParams {
-            dt_fraction: 0.1,
+            dt_fraction: DEFAULT_DT_FRACTION,
             beam_damping_ratio: 0.0,
             beam_damping_rotation: true,
             beam_viscosity_dt: 0.0,
