@@ -166,7 +166,7 @@ fn the_3d_views_show_scenes_in_millimetres() {
             assert!(
                 SCENE_ROOTS
                     .iter()
-                    .any(|root| query.starts_with(&format!("/{root}/"))),
+                    .any(|root| query.starts_with(&format!("{root}/"))),
                 "{title:?} shows {query}, outside the scene roots {SCENE_ROOTS:?}"
             );
         }
@@ -176,10 +176,10 @@ fn the_3d_views_show_scenes_in_millimetres() {
     for (view, title) in &three_d {
         let ranges = value(
             &values,
-            &format!("{view}/ViewContents/overrides/{BREAKS}/visualizers"),
+            &format!("{view}/ViewContents/overrides{BREAKS}/visualizers"),
             "VisibleTimeRanges:ranges",
         )
-        .unwrap_or_else(|| panic!("{title:?}: no visible time range for /{BREAKS}"));
+        .unwrap_or_else(|| panic!("{title:?}: no visible time range for {BREAKS}"));
         for timeline in TIMELINES {
             assert!(
                 ranges.contains(&format!(
@@ -192,7 +192,7 @@ fn the_3d_views_show_scenes_in_millimetres() {
     let reference = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/reference.rrd");
     let recorded = Recording::open(&reference).unwrap().recording_values();
     for root in SCENE_ROOTS {
-        let scale = value(&recorded, &format!("/{root}"), "Transform3D:scale");
-        assert_eq!(scale, Some("[1000.0, 1000.0, 1000.0]"), "/{root}");
+        let scale = value(&recorded, root, "Transform3D:scale");
+        assert_eq!(scale, Some("[1000.0, 1000.0, 1000.0]"), "{root}");
     }
 }

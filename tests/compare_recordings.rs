@@ -132,7 +132,7 @@ fn stdout_sink_streams_a_readable_recording() {
     let piped = dir.join("piped.rrd");
     std::fs::write(&piped, &out.stdout).unwrap();
     let rec = crackle::telemetry::read::Recording::open(&piped).unwrap();
-    assert!(!rec.scalars("/curves/stress_mpa").is_empty());
+    assert!(!rec.scalars(crackle::telemetry::entities::STRESS).is_empty());
     let same = crackle()
         .arg("compare")
         .arg(&file)
@@ -170,8 +170,12 @@ fn the_recordings_bursts_are_the_tables_for_both_tc_rules() {
             .collect();
         assert!(table.len() > 3, "{name}: {} bursts", table.len());
         let rec = crackle::telemetry::read::Recording::open(&rrd).unwrap();
-        assert_eq!(rec.scalars("/bursts/final/size"), table, "{name}");
-        let live = rec.scalars("/bursts/size");
+        assert_eq!(
+            rec.scalars(crackle::telemetry::entities::FINAL_SIZE),
+            table,
+            "{name}"
+        );
+        let live = rec.scalars(crackle::telemetry::entities::BURST_SIZE);
         if name == "crossing" {
             // The rules differ here, or the test proves nothing.
             assert_ne!(

@@ -125,7 +125,7 @@ fn sigterm_then_resume_is_bit_identical() {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["stop_reason"], "interrupted");
     let rec = crackle::telemetry::read::Recording::open(&out.join("run.rrd")).unwrap();
-    assert!(!rec.scalars("/curves/stress_mpa").is_empty());
+    assert!(!rec.scalars(crackle::telemetry::entities::STRESS).is_empty());
     assert!(out.join("checkpoint.bin").exists());
     assert!(
         !dir.join("out.partial").exists(),

@@ -18,7 +18,8 @@ use rerun::external::re_sdk_types::blueprint::archetypes::{
 use rerun::log::{Chunk, LogMsg};
 use rerun::{EntityPath, RecordingStream, RecordingStreamBuilder, StoreKind};
 
-use super::{BREAKS, TIMELINES};
+use super::TIMELINES;
+use super::entities::{self, BREAKS};
 
 /// Application id of every crackle recording (a blueprint applies to recordings of the same
 /// application).
@@ -46,22 +47,25 @@ pub const LAYOUTS: [Layout; 2] = [
 fn stress() -> ContainerLike {
     TimeSeriesView::new("Fig. 3: stress σ (MPa) against strain, the implicit line, ε0, σ_Y and σ_c")
         .with_contents([
-            "/curves/stress_mpa",
-            "/curves/implicit_stress_mpa",
-            "/curves/markers/**",
+            entities::STRESS.to_string(),
+            entities::IMPLICIT_STRESS.to_string(),
+            entities::and_below(entities::MARKERS),
         ])
         .into()
 }
 
 fn damage() -> ContainerLike {
     TimeSeriesView::new("Fig. 3: damage d against strain")
-        .with_contents(["/curves/damage"])
+        .with_contents([entities::DAMAGE.to_string()])
         .into()
 }
 
 fn bursts() -> ContainerLike {
     TimeSeriesView::new("Fig. 6: burst sizes Δ and their moving average against strain")
-        .with_contents(["/bursts/size", "/bursts/moving_average_size"])
+        .with_contents([
+            entities::BURST_SIZE.to_string(),
+            entities::MOVING_AVERAGE_SIZE.to_string(),
+        ])
         .into()
 }
 
@@ -70,23 +74,26 @@ fn exponents() -> ContainerLike {
         "Fig. 8: ξ and b per 200-burst window against strain (live; final; empty below 200 bursts)",
     )
     .with_contents([
-        "/stats/xi_window",
-        "/stats/b_window",
-        "/stats/final/xi_window",
-        "/stats/final/b_window",
+        entities::XI_WINDOW.to_string(),
+        entities::B_WINDOW.to_string(),
+        entities::FINAL_XI_WINDOW.to_string(),
+        entities::FINAL_B_WINDOW.to_string(),
     ])
     .into()
 }
 
 fn distances() -> ContainerLike {
     TimeSeriesView::new("Fig. 10: <Δr>/D0 and D2 per window (empty below 200 bursts)")
-        .with_contents(["/stats/mean_distance_d0", "/stats/d2_window"])
+        .with_contents([
+            entities::MEAN_DISTANCE.to_string(),
+            entities::D2_WINDOW.to_string(),
+        ])
         .into()
 }
 
 fn waiting() -> ContainerLike {
     TimeSeriesView::new("Fig. 10: <t_w> (s) per window (empty below 200 bursts)")
-        .with_contents(["/stats/mean_waiting_time_s"])
+        .with_contents([entities::MEAN_WAITING_TIME.to_string()])
         .into()
 }
 
@@ -94,7 +101,7 @@ fn correlation() -> ContainerLike {
     Spatial2DView::new(
         "Fig. 11: C(r) of the latest window (log10 r/D0, log10 C; empty below 200 bursts)",
     )
-    .with_contents(["/stats/correlation_integral"])
+    .with_contents([entities::CORRELATION.to_string()])
     .into()
 }
 
@@ -102,19 +109,19 @@ fn size_distributions() -> ContainerLike {
     Spatial2DView::new(
         "Fig. 7: p(Δ) per 200-burst window (log10 Δ, log10 p; blue first to yellow last; empty below 200 bursts)",
     )
-    .with_contents(["/stats/final/size_distribution"])
+    .with_contents([entities::SIZE_DISTRIBUTION.to_string()])
     .into()
 }
 
 fn fragment_masses() -> ContainerLike {
     BarChartView::new("Fig. 5: fragments per logarithmic mass bin")
-        .with_contents(["/fragments/mass_distribution"])
+        .with_contents([entities::MASS_DISTRIBUTION.to_string()])
         .into()
 }
 
 fn summary() -> ContainerLike {
     TextDocumentView::new("Summary")
-        .with_contents(["/summary"])
+        .with_contents([entities::SUMMARY.to_string()])
         .into()
 }
 
@@ -133,24 +140,26 @@ fn time_panel() -> TimePanel {
 pub fn run_layout() -> Blueprint {
     let three_d = Tabs::new([
         Spatial3DView::new("Sample, breaks and bursts")
-            .with_contents(["/sample/**"])
+            .with_contents([entities::and_below(entities::SCENE_ROOTS[0])])
             .into(),
         Spatial3DView::new("Fig. 4: fragments, reassembled, coloured by size")
-            .with_contents(["/fragments/reassembled"])
+            .with_contents([entities::REASSEMBLED.to_string()])
             .into(),
         Spatial3DView::new("Fig. 4: the two residues (the band is the gap)")
-            .with_contents(["/fragments/residues/**"])
+            .with_contents([entities::and_below(entities::RESIDUES)])
             .into(),
         Spatial3DView::new("Fig. 9b: bursts of Δ > 5, sized by Δ, blue early to yellow late")
-            .with_contents(["/bursts/final/positions"])
+            .with_contents([entities::BURST_POSITIONS.to_string()])
             .into(),
         Spatial3DView::new("Elastic check: displacements")
-            .with_contents(["/elastic_check/**"])
+            .with_contents([entities::and_below(entities::SCENE_ROOTS[2])])
             .into(),
     ]);
     let left = Vertical::new([
         three_d.into(),
-        TextLogView::new("Log").with_contents(["/log"]).into(),
+        TextLogView::new("Log")
+            .with_contents([entities::LOG.to_string()])
+            .into(),
     ])
     .with_row_shares([3.0, 1.0]);
     let right = Vertical::new([
@@ -290,7 +299,7 @@ fn blueprint_messages(blueprint: &Blueprint) -> Result<Vec<LogMsg>, String> {
             .log(format!("{view}/TimeAxis"), &whole_run_axis())
             .map_err(|e| e.to_string())?;
     }
-    let breaks = EntityPath::from(format!("/{BREAKS}"));
+    let breaks = EntityPath::from(BREAKS);
     for view in &spatial {
         let id = view
             .rsplit('/')

@@ -10,6 +10,7 @@
 
 use serde::Serialize;
 
+use super::entities;
 use super::read::Recording;
 use crate::analysis::curve::read_curve;
 
@@ -43,9 +44,9 @@ pub struct RecordingDigest {
 /// Reads the digest of a recording; a recording without a stress–strain curve is not a
 /// crackle run (or was cut off before its first row).
 pub fn digest(rec: &Recording) -> Result<RecordingDigest, crate::Error> {
-    let stress = rec.scalars("/curves/stress_mpa");
+    let stress = rec.scalars(entities::STRESS);
     let strain: std::collections::BTreeMap<i64, f64> =
-        rec.scalars("/curves/strain").into_iter().collect();
+        rec.scalars(entities::STRAIN).into_iter().collect();
     let curve: Vec<(f64, f64)> = stress
         .iter()
         .filter_map(|(step, s)| strain.get(step).map(|e| (*e, *s)))
@@ -66,8 +67,8 @@ pub fn digest(rec: &Recording) -> Result<RecordingDigest, crate::Error> {
         .entities()
         .into_iter()
         .map(|e| {
-            if e.starts_with("/sample/breaks/b") {
-                "/sample/breaks/b*".to_string()
+            if e.starts_with(&format!("{}/b", entities::BREAKS)) {
+                format!("{}/b*", entities::BREAKS)
             } else {
                 e
             }
@@ -75,9 +76,9 @@ pub fn digest(rec: &Recording) -> Result<RecordingDigest, crate::Error> {
         .collect();
     // The burst table's bursts where the recording has them (a finished run), else the
     // live ones, one size per burst as it closed (a run cut short).
-    let table = rec.scalars("/bursts/final/size");
+    let table = rec.scalars(entities::FINAL_SIZE);
     let (bursts, broken_beams) = if table.is_empty() {
-        let live = rec.scalars("/bursts/size");
+        let live = rec.scalars(entities::BURST_SIZE);
         (live.len() as f64, live.iter().map(|(_, v)| v).sum())
     } else {
         (table.len() as f64, table.iter().map(|(_, v)| v).sum())
@@ -91,11 +92,11 @@ pub fn digest(rec: &Recording) -> Result<RecordingDigest, crate::Error> {
         broken_beams,
         bursts,
         xi_all: rec
-            .scalars("/stats/xi_all")
+            .scalars(entities::XI_ALL)
             .last()
             .map_or(f64::NAN, |(_, v)| *v),
         xi_windows: rec
-            .scalars("/stats/xi_window")
+            .scalars(entities::XI_WINDOW)
             .into_iter()
             .map(|(_, v)| v)
             .collect(),

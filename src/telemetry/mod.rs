@@ -41,6 +41,7 @@
 pub mod aggregate;
 pub mod blueprint;
 pub mod compare;
+pub mod entities;
 pub mod read;
 
 use nalgebra::Vector3;
@@ -64,13 +65,13 @@ pub type TelemetryError = rerun::RecordingStreamError;
 /// millimetres (the `paper` one, 4.4 mm across) is framed, but a sub-millimetre one (the CI
 /// run's, 0.4 mm) opened as a dot, and an eye placed near it saw nothing. In millimetres
 /// every sample crackle builds is framed.
-pub const SCENE_ROOTS: [&str; 4] = ["sample", "fragments", "elastic_check", "bursts"];
+pub use entities::SCENE_ROOTS;
 
 /// The recording's timelines: steps taken, simulated time (s), strain × 10⁶.
 pub const TIMELINES: [&str; 3] = ["step", "time", "microstrain"];
 
 /// The entity of the broken beams' midpoints (the layout shows all of it up to the cursor).
-pub const BREAKS: &str = "sample/breaks";
+pub const BREAKS: &str = entities::BREAKS;
 
 /// The scale of [`SCENE_ROOTS`]: scene units are millimetres.
 const MILLIMETRES_PER_METRE: f32 = 1000.0;
@@ -152,7 +153,7 @@ impl Telemetry {
             rec.log_static(root, &rerun::Transform3D::from_scale(MILLIMETRES_PER_METRE))?;
         }
         rec.log_static(
-            "sample/particles",
+            entities::PARTICLES,
             &rerun::Points3D::update_fields()
                 .with_radii(b.radius.iter().map(|&r| r as f32))
                 .with_colors(colours),
@@ -182,7 +183,7 @@ impl Telemetry {
         };
         t.set_time(run);
         t.rec.log(
-            "log",
+            entities::LOG,
             &rerun::TextLog::new(format!(
                 "start: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
                 b.len(),
@@ -252,7 +253,7 @@ impl Telemetry {
             self.log_centres()?;
         }
         self.rec
-            .log("bursts/size", &rerun::Scalars::new([size as f64]))?;
+            .log(entities::BURST_SIZE, &rerun::Scalars::new([size as f64]))?;
         let m = self.params.moving_average;
         if n >= m {
             let mean = self.closed[n - m..]
@@ -261,7 +262,7 @@ impl Telemetry {
                 .sum::<f64>()
                 / m as f64;
             self.rec
-                .log("bursts/moving_average_size", &rerun::Scalars::new([mean]))?;
+                .log(entities::MOVING_AVERAGE_SIZE, &rerun::Scalars::new([mean]))?;
         }
         let w = self.params.window;
         if n.is_multiple_of(w) {
@@ -272,7 +273,7 @@ impl Telemetry {
 
     fn log_centres(&self) -> Result<(), TelemetryError> {
         self.rec.log(
-            "sample/burst_centres",
+            entities::BURST_CENTRES,
             &rerun::Points3D::new(self.centres.iter().copied())
                 .with_radii(self.centre_radii.iter().copied())
                 .with_colors(self.centre_colours.iter().copied()),
@@ -286,11 +287,11 @@ impl Telemetry {
         let range = (group[0].strain, group[w - 1].strain);
         let stats = window_stats(k, group, range, &self.params, Cutoff::None);
         for (path, v) in [
-            ("stats/xi_window", stats.xi),
-            ("stats/b_window", stats.b_value),
-            ("stats/mean_distance_d0", stats.mean_distance_d0),
-            ("stats/mean_waiting_time_s", stats.mean_waiting_time_s),
-            ("stats/d2_window", stats.d2),
+            (entities::XI_WINDOW, stats.xi),
+            (entities::B_WINDOW, stats.b_value),
+            (entities::MEAN_DISTANCE, stats.mean_distance_d0),
+            (entities::MEAN_WAITING_TIME, stats.mean_waiting_time_s),
+            (entities::D2_WINDOW, stats.d2),
         ] {
             if v.is_finite() {
                 self.rec.log(path, &rerun::Scalars::new([v]))?;
@@ -306,7 +307,7 @@ impl Telemetry {
             .map(|(r, c)| [(r / d0).log10() as f32, c.log10() as f32])
             .collect();
         self.rec.log(
-            "stats/correlation_integral",
+            entities::CORRELATION,
             &rerun::LineStrips2D::new([line]).with_colors([rerun::Color::from_rgb(255, 170, 40)]),
         )
     }
@@ -319,7 +320,7 @@ impl Telemetry {
             .iter()
             .map(|p| [p.x as f32, p.y as f32, p.z as f32]);
         self.rec.log(
-            "sample/particles",
+            entities::PARTICLES,
             &rerun::Points3D::update_fields().with_positions(pos),
         )
     }
@@ -347,12 +348,12 @@ impl Telemetry {
         };
         self.log_arrows(
             run,
-            "elastic_check/implicit_displacement",
+            entities::IMPLICIT_DISPLACEMENT,
             &sol.displacement,
             [80, 160, 255],
         )?;
         self.rec.log(
-            "log",
+            entities::LOG,
             &rerun::TextLog::new(format!(
                 "implicit check: E = {:.3} GPa, first break predicted at strain {:.6}; displacements at strain {:.6} drawn ×{:.0}",
                 sol.modulus_pa * 1e-9,
@@ -396,15 +397,10 @@ impl Telemetry {
     ) -> Result<(), TelemetryError> {
         self.set_time(run);
         if let Some((_, u)) = at_check {
-            self.log_arrows(
-                run,
-                "elastic_check/explicit_displacement",
-                u,
-                [255, 140, 60],
-            )?;
+            self.log_arrows(run, entities::EXPLICIT_DISPLACEMENT, u, [255, 140, 60])?;
         }
         self.rec.log(
-            "log",
+            entities::LOG,
             &rerun::TextLog::new(format!("elastic check: {}", check.line())),
         )
     }
@@ -456,9 +452,9 @@ impl Telemetry {
         // wave-crossing `t_c` (`bursts.tc_crossing_fraction`), known only once the modulus is:
         // this series is the table's, burst for burst.
         let size: Vec<f64> = result.bursts.iter().map(|b| b.size as f64).collect();
-        self.send_series(run, "bursts/final/size", &steps, &size)?;
-        self.send_series(run, "bursts/final/energy_j", &steps, &energy)?;
-        self.send_series(run, "bursts/final/duration_s", &steps, &duration)?;
+        self.send_series(run, entities::FINAL_SIZE, &steps, &size)?;
+        self.send_series(run, entities::FINAL_ENERGY, &steps, &energy)?;
+        self.send_series(run, entities::FINAL_DURATION, &steps, &duration)?;
         let w = self.params.window.max(1);
         let window_steps: Vec<u64> = (0..result.stats.windows.len())
             .filter_map(|k| result.bursts.get((k + 1) * w - 1).map(|b| b.last_step))
@@ -466,8 +462,8 @@ impl Telemetry {
         let xi: Vec<f64> = result.stats.windows.iter().map(|x| x.xi).collect();
         let b: Vec<f64> = result.stats.windows.iter().map(|x| x.b_value).collect();
         let n = window_steps.len();
-        self.send_series(run, "stats/final/xi_window", &window_steps, &xi[..n])?;
-        self.send_series(run, "stats/final/b_window", &window_steps, &b[..n])
+        self.send_series(run, entities::FINAL_XI_WINDOW, &window_steps, &xi[..n])?;
+        self.send_series(run, entities::FINAL_B_WINDOW, &window_steps, &b[..n])
     }
 
     /// Fig. 9b: the position of every burst of more than [`POSITION_MIN_SIZE`] beams (the mean
@@ -481,7 +477,7 @@ impl Telemetry {
             .collect();
         let last = result.bursts.len().max(2) - 1;
         self.rec.log(
-            "bursts/final/positions",
+            entities::BURST_POSITIONS,
             &rerun::Points3D::new(shown.iter().map(|b| b.position.map(|x| x as f32)))
                 // Half a smallest radius per Δ^{1/3} (`break_radius` is two): the largest
                 // bursts a few grains across, so that the many small ones stay in view.
@@ -511,7 +507,7 @@ impl Telemetry {
             .collect();
         let last = windows.len().max(2) - 1;
         self.rec.log(
-            "stats/final/size_distribution",
+            entities::SIZE_DISTRIBUTION,
             &rerun::LineStrips2D::new(lines)
                 .with_colors((0..windows.len()).map(|k| time_colour(k as f64 / last as f64))),
         )
@@ -534,7 +530,7 @@ impl Telemetry {
             else {
                 continue;
             };
-            let path = format!("curves/markers/{name}");
+            let path = format!("{}/{name}", entities::MARKERS);
             self.rec.log_static(
                 path.as_str(),
                 &rerun::SeriesPoints::new()
@@ -570,7 +566,7 @@ impl Telemetry {
             if let Some(step) = strain.is_finite().then(|| step_of(strain)).flatten() {
                 self.set_time_at(run, step);
                 self.rec.log(
-                    "log",
+                    entities::LOG,
                     &rerun::TextLog::new(format!(
                         "{what}: strain {strain:.5}, stress {:.2} MPa",
                         stress * 1e-6
@@ -582,7 +578,7 @@ impl Telemetry {
         self.set_time(run);
         self.log_particles(run)?;
         self.rec.log(
-            "log",
+            entities::LOG,
             &rerun::TextLog::new(format!(
                 "end ({:?}): peak {:.2} MPa at strain {:.5}, {} beams broken in {} bursts, {} fragments",
                 s.stop_reason,
@@ -596,7 +592,7 @@ impl Telemetry {
         if result.stats.windows.is_empty() {
             // The window panels stay empty: say why where the user looks.
             self.rec.log(
-                "log",
+                entities::LOG,
                 &rerun::TextLog::new(format!(
                     "no ξ per window, no <Δr>/D0, D2 or <t_w> per window: {} bursts, fewer than \
                      one window of {} (bursts.window)",
@@ -626,7 +622,7 @@ impl Telemetry {
             .iter()
             .map(|p| [p.x as f32, p.y as f32, p.z as f32]);
         self.rec.log(
-            "fragments/reassembled",
+            entities::REASSEMBLED,
             &rerun::Points3D::new(pos)
                 .with_radii(run.engine.bodies.radius.iter().map(|&r| r as f32))
                 .with_colors(colours),
@@ -651,11 +647,11 @@ impl Telemetry {
         };
         for (path, (pos, radii, colour)) in [
             (
-                "fragments/residues/largest",
+                format!("{}/largest", entities::RESIDUES),
                 residue(0, rerun::Color::from_rgb(210, 50, 40)),
             ),
             (
-                "fragments/residues/second",
+                format!("{}/second", entities::RESIDUES),
                 residue(1, rerun::Color::from_rgb(50, 90, 210)),
             ),
         ] {
@@ -669,7 +665,7 @@ impl Telemetry {
         self.log_burst_positions(result)?;
         self.log_size_distributions(result)?;
         self.rec.log(
-            "fragments/mass_distribution",
+            entities::MASS_DISTRIBUTION,
             &rerun::BarChart::new(mass_histogram(
                 result.fragments.list.iter().map(|f| f.mass_fraction),
             )),
@@ -677,10 +673,10 @@ impl Telemetry {
         self.log_final_series(run, result)?;
         if s.stats.xi_all.is_finite() {
             self.rec
-                .log("stats/xi_all", &rerun::Scalars::new([s.stats.xi_all]))?;
+                .log(entities::XI_ALL, &rerun::Scalars::new([s.stats.xi_all]))?;
         }
         self.rec.log(
-            read::SUMMARY,
+            entities::SUMMARY,
             &rerun::TextDocument::from_markdown(summary_markdown(s)),
         )?;
         // A flush that fails leaves what was written so far; the tables are already complete
@@ -881,7 +877,7 @@ impl Observer for Telemetry {
             if !self.first_break_logged {
                 self.first_break_logged = true;
                 let _ = self.rec.log(
-                    "log",
+                    entities::LOG,
                     &rerun::TextLog::new(format!(
                         "first break at strain {:.5}, stress {:.2} MPa",
                         run.strain(),
@@ -905,22 +901,21 @@ impl Observer for Telemetry {
             && e * p.strain <= 1.5 * self.max_stress.max(0.0) + f64::MIN_POSITIVE
         {
             let _ = self.rec.log(
-                "curves/implicit_stress_mpa",
+                entities::IMPLICIT_STRESS,
                 &rerun::Scalars::new([e * p.strain * 1e-6]),
             );
         }
-        let _ = self.rec.log(
-            "curves/stress_mpa",
-            &rerun::Scalars::new([p.stress_pa * 1e-6]),
-        );
         let _ = self
             .rec
-            .log("curves/damage", &rerun::Scalars::new([p.damage]));
+            .log(entities::STRESS, &rerun::Scalars::new([p.stress_pa * 1e-6]));
         let _ = self
             .rec
-            .log("curves/strain", &rerun::Scalars::new([p.strain]));
+            .log(entities::DAMAGE, &rerun::Scalars::new([p.damage]));
+        let _ = self
+            .rec
+            .log(entities::STRAIN, &rerun::Scalars::new([p.strain]));
         let _ = self.rec.log(
-            "curves/kinetic_energy_j",
+            entities::KINETIC_ENERGY,
             &rerun::Scalars::new([p.kinetic_energy_j]),
         );
     }

@@ -41,8 +41,7 @@ fn whole_messages(bytes: &[u8]) -> (usize, bool) {
     (bytes.len(), false)
 }
 
-/// The entity a run logs last: a recording without it was cut short.
-pub const SUMMARY: &str = "/summary";
+pub use super::entities::SUMMARY;
 
 /// A recording (or blueprint) file, loaded.
 pub struct Recording {

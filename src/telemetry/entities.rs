@@ -1,0 +1,85 @@
+//! The entity paths of a crackle recording, each written once: the telemetry logs to them, the
+//! layouts (`blueprint`) show them, `crackle compare` (`compare`, `read`) reads them back.
+//! docs/telemetry.md says what each holds and when it is logged.
+
+/// Grain centres with their radii.
+pub const PARTICLES: &str = "/sample/particles";
+/// Midpoints of the broken beams, each step's at its step (the layout keeps all up to the
+/// time cursor).
+pub const BREAKS: &str = "/sample/breaks";
+/// Every closed burst's centre.
+pub const BURST_CENTRES: &str = "/sample/burst_centres";
+
+/// σ, MPa.
+pub const STRESS: &str = "/curves/stress_mpa";
+/// The implicit quasi-static line, MPa.
+pub const IMPLICIT_STRESS: &str = "/curves/implicit_stress_mpa";
+/// Fraction of beams broken.
+pub const DAMAGE: &str = "/curves/damage";
+/// ε.
+pub const STRAIN: &str = "/curves/strain";
+/// Kinetic energy of the free grains, J.
+pub const KINETIC_ENERGY: &str = "/curves/kinetic_energy_j";
+/// Fig. 3's markers (`MARKERS/first_break`, `/yield`, `/peak`).
+pub const MARKERS: &str = "/curves/markers";
+
+/// Each burst's size as it closes (live).
+pub const BURST_SIZE: &str = "/bursts/size";
+/// The moving average of the live sizes.
+pub const MOVING_AVERAGE_SIZE: &str = "/bursts/moving_average_size";
+/// The burst table's sizes, sent at the end.
+pub const FINAL_SIZE: &str = "/bursts/final/size";
+/// The burst table's energies, J.
+pub const FINAL_ENERGY: &str = "/bursts/final/energy_j";
+/// The burst table's durations, s.
+pub const FINAL_DURATION: &str = "/bursts/final/duration_s";
+/// Fig. 9b: the positions of the bursts of Δ > 5.
+pub const BURST_POSITIONS: &str = "/bursts/final/positions";
+
+/// ξ per window (live).
+pub const XI_WINDOW: &str = "/stats/xi_window";
+/// b per window (live).
+pub const B_WINDOW: &str = "/stats/b_window";
+/// ⟨Δr⟩/D0 per window.
+pub const MEAN_DISTANCE: &str = "/stats/mean_distance_d0";
+/// ⟨t_w⟩ per window, s.
+pub const MEAN_WAITING_TIME: &str = "/stats/mean_waiting_time_s";
+/// D2 per window.
+pub const D2_WINDOW: &str = "/stats/d2_window";
+/// C(r) of the latest window.
+pub const CORRELATION: &str = "/stats/correlation_integral";
+/// ξ of all events.
+pub const XI_ALL: &str = "/stats/xi_all";
+/// ξ per window with the pooled cutoff, at the end.
+pub const FINAL_XI_WINDOW: &str = "/stats/final/xi_window";
+/// b per window with the pooled cutoff, at the end.
+pub const FINAL_B_WINDOW: &str = "/stats/final/b_window";
+/// Fig. 7: p(Δ) per window, at the end.
+pub const SIZE_DISTRIBUTION: &str = "/stats/final/size_distribution";
+
+/// The implicit displacement field of the elastic check.
+pub const IMPLICIT_DISPLACEMENT: &str = "/elastic_check/implicit_displacement";
+/// The explicit displacement field of the elastic check.
+pub const EXPLICIT_DISPLACEMENT: &str = "/elastic_check/explicit_displacement";
+
+/// Notable moments as text.
+pub const LOG: &str = "/log";
+
+/// Fig. 4: the grains at their initial positions coloured by fragment size.
+pub const REASSEMBLED: &str = "/fragments/reassembled";
+/// Fig. 4: the two residues (`RESIDUES/largest`, `RESIDUES/second`).
+pub const RESIDUES: &str = "/fragments/residues";
+/// Fig. 5: fragments per logarithmic mass bin.
+pub const MASS_DISTRIBUTION: &str = "/fragments/mass_distribution";
+
+/// The run's key numbers, the last entity a run logs: a recording without it was cut short.
+pub const SUMMARY: &str = "/summary";
+
+/// The roots of the 3D scenes, each scaled to millimetres (see `telemetry::SCENE_ROOTS`'s
+/// users).
+pub const SCENE_ROOTS: [&str; 4] = ["/sample", "/fragments", "/elastic_check", "/bursts"];
+
+/// `path` and everything under it, as a view's contents.
+pub fn and_below(path: &str) -> String {
+    format!("{path}/**")
+}
