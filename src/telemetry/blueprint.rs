@@ -71,13 +71,16 @@ fn bursts() -> ContainerLike {
 
 fn exponents() -> ContainerLike {
     TimeSeriesView::new(
-        "Fig. 8: ξ and b per 200-burst window against strain (live; final; empty below 200 bursts)",
+        "Fig. 8: ξ and b per 200-burst window, ξ per strain bin and ξ of all events, against \
+         strain (live; final; empty below 200 bursts)",
     )
     .with_contents([
         entities::XI_WINDOW.to_string(),
         entities::B_WINDOW.to_string(),
         entities::FINAL_XI_WINDOW.to_string(),
         entities::FINAL_B_WINDOW.to_string(),
+        entities::FINAL_XI_STRAIN_BIN.to_string(),
+        entities::XI_ALL_LINE.to_string(),
     ])
     .into()
 }

@@ -54,6 +54,10 @@ pub const XI_ALL: &str = "/stats/xi_all";
 pub const FINAL_XI_WINDOW: &str = "/stats/final/xi_window";
 /// b per window with the pooled cutoff, at the end.
 pub const FINAL_B_WINDOW: &str = "/stats/final/b_window";
+/// Fig. 8: ξ per strain bin, at the end.
+pub const FINAL_XI_STRAIN_BIN: &str = "/stats/final/xi_strain_bin";
+/// Fig. 8: ξ of all events as a line across the windows, at the end.
+pub const XI_ALL_LINE: &str = "/stats/final/xi_all_line";
 /// Fig. 7: p(Δ) per window, at the end.
 pub const SIZE_DISTRIBUTION: &str = "/stats/final/size_distribution";
 

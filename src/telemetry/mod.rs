@@ -25,7 +25,8 @@
 //!   values), and `stats/correlation_integral`: that window's `C(r)` as a line in
 //!   (log10 r/D0, log10 C); at the end `stats/xi_all`, ξ of all events (final fit), and, sent
 //!   as columns in one go, the final `stats/final/xi_window`, `stats/final/b_window` (with the
-//!   pooled cutoff, as windows.csv) and `bursts/final/size`, `bursts/final/energy_j`,
+//!   pooled cutoff, as windows.csv), `stats/final/xi_strain_bin` (ξ per strain bin, as
+//!   strain_bins.csv), `stats/final/xi_all_line` (ξ_all across the windows) and `bursts/final/size`, `bursts/final/energy_j`,
 //!   `bursts/final/duration_s` (the burst table's bursts, whichever `t_c` it used);
 //! - `elastic_check/implicit_displacement`, `elastic_check/explicit_displacement`: the
 //!   displacement fields of the elastic check at its strain, as magnified arrows;
@@ -463,7 +464,36 @@ impl Telemetry {
         let b: Vec<f64> = result.stats.windows.iter().map(|x| x.b_value).collect();
         let n = window_steps.len();
         self.send_series(run, entities::FINAL_XI_WINDOW, &window_steps, &xi[..n])?;
-        self.send_series(run, entities::FINAL_B_WINDOW, &window_steps, &b[..n])
+        self.send_series(run, entities::FINAL_B_WINDOW, &window_steps, &b[..n])?;
+        // Fig. 8's other two readings: ξ per strain bin (as strain_bins.csv), at the step
+        // where the curve reaches the bin's middle, and ξ of all events as a line across the
+        // windows.
+        let step_of = |strain: f64| {
+            result
+                .record
+                .curve
+                .iter()
+                .find(|p| p.strain >= strain)
+                .or(result.record.curve.last())
+                .map_or(0, |p| p.step)
+        };
+        let bins = &result.stats.strain_bins;
+        let bin_steps: Vec<u64> = bins
+            .iter()
+            .map(|x| step_of(0.5 * (x.strain_lo + x.strain_hi)))
+            .collect();
+        let bin_xi: Vec<f64> = bins.iter().map(|x| x.xi).collect();
+        self.send_series(run, entities::FINAL_XI_STRAIN_BIN, &bin_steps, &bin_xi)?;
+        let xi_all = result.summary.stats.xi_all;
+        if let (Some(&first), Some(&last)) = (window_steps.first(), window_steps.last()) {
+            self.send_series(
+                run,
+                entities::XI_ALL_LINE,
+                &[first, last],
+                &[xi_all, xi_all],
+            )?;
+        }
+        Ok(())
     }
 
     /// Fig. 9b: the position of every burst of more than [`POSITION_MIN_SIZE`] beams (the mean
