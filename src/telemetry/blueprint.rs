@@ -55,8 +55,11 @@ fn stress() -> ContainerLike {
 }
 
 fn damage() -> ContainerLike {
-    TimeSeriesView::new("Fig. 3: damage d against strain")
-        .with_contents([entities::DAMAGE.to_string()])
+    TimeSeriesView::new("Fig. 3: σ/σ_c (at the end) and the damage d against strain")
+        .with_contents([
+            entities::STRESS_OVER_PEAK.to_string(),
+            entities::DAMAGE.to_string(),
+        ])
         .into()
 }
 

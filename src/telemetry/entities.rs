@@ -14,6 +14,8 @@ pub const BURST_CENTRES: &str = "/sample/burst_centres";
 pub const STRESS: &str = "/curves/stress_mpa";
 /// The implicit quasi-static line, MPa.
 pub const IMPLICIT_STRESS: &str = "/curves/implicit_stress_mpa";
+/// σ/σ_c of every row, sent at the end (the peak is known then).
+pub const STRESS_OVER_PEAK: &str = "/curves/final/stress_over_peak";
 /// Fraction of beams broken.
 pub const DAMAGE: &str = "/curves/damage";
 /// ε.

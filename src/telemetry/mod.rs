@@ -14,6 +14,7 @@
 //! - `curves/stress_mpa`, `curves/damage`, `curves/strain`, `curves/kinetic_energy_j`: the
 //!   stress–strain curve's columns; `curves/implicit_stress_mpa`: the implicit quasi-static
 //!   line `E_implicit ε` (while it is within 1.5× the largest stress so far);
+//!   `curves/final/stress_over_peak`: at the end, σ/σ_c for every row (Fig. 3's axis);
 //!   `curves/markers/first_break`, `…/yield`, `…/peak`: at the end, the curve's point at ε0,
 //!   the yield point and the peak, drawn as markers (Fig. 3);
 //! - `bursts/size`, `bursts/moving_average_size`: each burst's size Δ when it closes, and the
@@ -465,6 +466,14 @@ impl Telemetry {
         let n = window_steps.len();
         self.send_series(run, entities::FINAL_XI_WINDOW, &window_steps, &xi[..n])?;
         self.send_series(run, entities::FINAL_B_WINDOW, &window_steps, &b[..n])?;
+        // Fig. 3 as the paper draws it: σ/σ_c, known only at the end.
+        let peak = result.summary.peak_stress_pa;
+        if peak > 0.0 {
+            let curve = &result.record.curve;
+            let curve_steps: Vec<u64> = curve.iter().map(|p| p.step).collect();
+            let scaled: Vec<f64> = curve.iter().map(|p| p.stress_pa / peak).collect();
+            self.send_series(run, entities::STRESS_OVER_PEAK, &curve_steps, &scaled)?;
+        }
         // Fig. 8's other two readings: ξ per strain bin (as strain_bins.csv), at the step
         // where the curve reaches the bin's middle, and ξ of all events as a line across the
         // windows.
