@@ -478,11 +478,7 @@ impl Telemetry {
         // where the curve reaches the bin's middle, and ξ of all events as a line across the
         // windows.
         let step_of = |strain: f64| {
-            result
-                .record
-                .curve
-                .iter()
-                .find(|p| p.strain >= strain)
+            point_at(result, strain)
                 .or(result.record.curve.last())
                 .map_or(0, |p| p.step)
         };
@@ -564,7 +560,7 @@ impl Telemetry {
         ] {
             let Some(point) = strain
                 .is_finite()
-                .then(|| result.record.curve.iter().find(|p| p.strain >= strain))
+                .then(|| point_at(result, strain))
                 .flatten()
             else {
                 continue;
@@ -590,14 +586,7 @@ impl Telemetry {
         self.close_burst(run)?;
         self.log_centres()?;
         let s = &result.summary;
-        let step_of = |strain: f64| {
-            result
-                .record
-                .curve
-                .iter()
-                .find(|p| p.strain >= strain)
-                .map(|p| p.step)
-        };
+        let step_of = |strain: f64| point_at(result, strain).map(|p| p.step);
         for (what, strain, stress) in [
             ("yield", s.yield_strain, s.yield_stress_pa),
             ("peak", s.peak_strain, s.peak_stress_pa),
@@ -749,6 +738,11 @@ impl Drop for Telemetry {
 /// The longest a recording's final flush may take (what is still queued at the end of a run
 /// is written in well under a second; a writer that has failed never answers).
 pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
+
+/// The first row of the run's stress–strain curve at or past `strain`.
+fn point_at(result: &RunResult, strain: f64) -> Option<&StressPoint> {
+    result.record.curve.iter().find(|p| p.strain >= strain)
+}
 
 /// Fig. 9b shows the bursts of more than this many beams.
 const POSITION_MIN_SIZE: usize = 5;
