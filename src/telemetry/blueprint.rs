@@ -146,7 +146,7 @@ fn time_panel() -> TimePanel {
 pub fn run_layout() -> Blueprint {
     let three_d = Tabs::new([
         Spatial3DView::new("Sample, breaks and bursts")
-            .with_contents([entities::and_below(entities::SCENE_ROOTS[0])])
+            .with_contents([entities::and_below(entities::SAMPLE)])
             .into(),
         Spatial3DView::new("Fig. 4: fragments, reassembled, coloured by size")
             .with_contents([entities::REASSEMBLED.to_string()])
@@ -158,7 +158,7 @@ pub fn run_layout() -> Blueprint {
             .with_contents([entities::BURST_POSITIONS.to_string()])
             .into(),
         Spatial3DView::new("Elastic check: displacements")
-            .with_contents([entities::and_below(entities::SCENE_ROOTS[2])])
+            .with_contents([entities::and_below(entities::ELASTIC_CHECK)])
             .into(),
     ]);
     let left = Vertical::new([

@@ -81,9 +81,18 @@ pub const MASS_DISTRIBUTION: &str = "/fragments/mass_distribution";
 /// The run's key numbers, the last entity a run logs: a recording without it was cut short.
 pub const SUMMARY: &str = "/summary";
 
-/// The roots of the 3D scenes, each scaled to millimetres (see `telemetry::SCENE_ROOTS`'s
-/// users).
-pub const SCENE_ROOTS: [&str; 4] = ["/sample", "/fragments", "/elastic_check", "/bursts"];
+/// The sample as it deforms: grains, breaks, burst centres.
+pub const SAMPLE: &str = "/sample";
+/// The end state: fragments and residues.
+pub const FRAGMENTS: &str = "/fragments";
+/// The elastic check's displacement fields.
+pub const ELASTIC_CHECK: &str = "/elastic_check";
+/// The bursts: their sizes (time series) and, at the end, their positions (3D).
+pub const BURSTS: &str = "/bursts";
+
+/// The roots of the 3D scenes, each given a static scale to millimetres by the telemetry
+/// (positions are logged in metres).
+pub const SCENE_ROOTS: [&str; 4] = [SAMPLE, FRAGMENTS, ELASTIC_CHECK, BURSTS];
 
 /// `path` and everything under it, as a view's contents.
 pub fn and_below(path: &str) -> String {
