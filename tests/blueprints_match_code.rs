@@ -6,9 +6,10 @@
 
 use std::path::Path;
 
+use crackle::telemetry::TIMELINES;
 use crackle::telemetry::blueprint::{LAYOUTS, rbl_bytes, run_layout};
+use crackle::telemetry::entities::{BREAKS, SCENE_ROOTS};
 use crackle::telemetry::read::Recording;
-use crackle::telemetry::{BREAKS, SCENE_ROOTS, TIMELINES};
 
 mod common;
 

@@ -90,8 +90,12 @@ pub const ELASTIC_CHECK: &str = "/elastic_check";
 /// The bursts: their sizes (time series) and, at the end, their positions (3D).
 pub const BURSTS: &str = "/bursts";
 
-/// The roots of the 3D scenes, each given a static scale to millimetres by the telemetry
-/// (positions are logged in metres).
+/// The roots of the 3D scenes. Positions and radii are logged in metres; the telemetry gives
+/// each root a static scale of 1 000, so that the views show millimetres. The viewer frames its
+/// 3D views and clips them near the eye in scene units suited to scenes of metres: a sample of
+/// a few millimetres (the `paper` one, 4.4 mm across) is framed, but a sub-millimetre one (the
+/// CI run's, 0.4 mm) opened as a dot, and an eye placed near it saw nothing. In millimetres
+/// every sample crackle builds is framed.
 pub const SCENE_ROOTS: [&str; 4] = [SAMPLE, FRAGMENTS, ELASTIC_CHECK, BURSTS];
 
 /// `path` and everything under it, as a view's contents.

@@ -61,21 +61,10 @@ use crate::implicit::{ElasticCheck, ImplicitCheck};
 /// Errors of the recording (a sink that cannot be written).
 pub type TelemetryError = rerun::RecordingStreamError;
 
-/// The roots of the 3D scenes. Positions and radii are logged in metres; each root carries a
-/// static scale of 1 000, so that the views show millimetres. The viewer frames its 3D views
-/// and clips them near the eye in scene units suited to scenes of metres: a sample of a few
-/// millimetres (the `paper` one, 4.4 mm across) is framed, but a sub-millimetre one (the CI
-/// run's, 0.4 mm) opened as a dot, and an eye placed near it saw nothing. In millimetres
-/// every sample crackle builds is framed.
-pub use entities::SCENE_ROOTS;
-
 /// The recording's timelines: steps taken, simulated time (s), strain × 10⁶.
 pub const TIMELINES: [&str; 3] = ["step", "time", "microstrain"];
 
-/// The entity of the broken beams' midpoints (the layout shows all of it up to the cursor).
-pub const BREAKS: &str = entities::BREAKS;
-
-/// The scale of [`SCENE_ROOTS`]: scene units are millimetres.
+/// The scale of [`entities::SCENE_ROOTS`]: scene units are millimetres.
 const MILLIMETRES_PER_METRE: f32 = 1000.0;
 
 /// The colour of burst `id`: a fixed, well-spread sequence of hues.
@@ -151,7 +140,7 @@ impl Telemetry {
                 _ => rerun::Color::from_rgb(212, 175, 55),
             })
             .collect();
-        for root in SCENE_ROOTS {
+        for root in entities::SCENE_ROOTS {
             rec.log_static(root, &rerun::Transform3D::from_scale(MILLIMETRES_PER_METRE))?;
         }
         rec.log_static(
@@ -902,7 +891,7 @@ impl Observer for Telemetry {
             open.size += new.len();
             let c = burst_colour(open.id);
             let _ = self.rec.log(
-                BREAKS,
+                entities::BREAKS,
                 &rerun::Points3D::new(new)
                     .with_radii([self.break_radius])
                     .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])]),
