@@ -171,6 +171,10 @@ impl Common {
 struct ConfigArgs {
     #[command(flatten)]
     common: Common,
+    /// Print every parameter as a table (key, resolved value, unit, allowed values) instead of
+    /// the TOML.
+    #[arg(long)]
+    params: bool,
 }
 
 /// Parses the command line and runs the command.
@@ -219,7 +223,11 @@ pub fn main() -> Result<()> {
         Command::Timestep(args) => timestep::run(args),
         Command::Config(args) => {
             let config = args.common.resolve_unchecked()?;
-            print!("{}", config.to_toml());
+            if args.params {
+                print!("{}", config.parameter_table());
+            } else {
+                print!("{}", config.to_toml());
+            }
             Ok(())
         }
     }

@@ -15,6 +15,8 @@ pub use crate::bonds::beam::BreakingScope;
 pub use crate::contacts::TangentialLaw;
 use crate::error::ConfigError;
 
+pub mod params;
+
 /// The named starting points for a configuration.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
@@ -614,453 +616,21 @@ impl Config {
         self.with_table(&format!("--set {key}={value}"), table)
     }
 
-    /// Checks every value against its allowed range; the error names the parameter.
+    /// Checks every value against its allowed values ([`params::PARAMS`]); the error names
+    /// the parameter.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        // First: a larger seed has no TOML form, and the table reads the TOML form.
         if self.seed > MAX_SEED {
             return Err(ConfigError::Invalid {
                 param: "seed".into(),
                 value: self.seed.to_string(),
-                allowed: format!("[0, {MAX_SEED}] (the largest integer a TOML file holds)"),
+                allowed: params::param("seed")
+                    .expect("seed is a parameter")
+                    .allowed_text(),
             });
         }
-        let s = &self.sample;
-        // From fine silt to boulders: outside, the sedimentation's gravity and the time step
-        // leave the range where the float arithmetic of a run is meaningful.
-        range(
-            "sample.r_min_m",
-            s.r_min_m,
-            1e-7,
-            true,
-            1.0,
-            true,
-            "[1e-7, 1] m",
-        )?;
-        range(
-            "sample.radius_ratio",
-            s.radius_ratio,
-            1.0,
-            false,
-            1e3,
-            true,
-            "(1, 1000]",
-        )?;
-        range(
-            "sample.mean_radius_rmin",
-            s.mean_radius_rmin,
-            1.0,
-            true,
-            s.radius_ratio,
-            true,
-            "[1, sample.radius_ratio]",
-        )?;
-        range("sample.sigma_r", s.sigma_r, 0.0, false, 5.0, true, "(0, 5]")?;
-        let r_max = s.radius_ratio;
-        let min_d = 4.0 * r_max;
-        range(
-            "sample.diameter_rmin",
-            s.diameter_rmin,
-            min_d,
-            true,
-            1e5,
-            true,
-            &format!("[4 R_max = {min_d}, 1e5]"),
-        )?;
-        range(
-            "sample.height_rmin",
-            s.height_rmin,
-            min_d,
-            true,
-            1e5,
-            true,
-            &format!("[4 R_max = {min_d}, 1e5]"),
-        )?;
-        range(
-            "sample.contact_gap_tol",
-            s.contact_gap_tol,
-            0.0,
-            true,
-            1.0,
-            true,
-            "[0, 1]",
-        )?;
-
-        let d = &self.sedimentation;
-        positive("sedimentation.stiffness", d.stiffness)?;
-        range(
-            "sedimentation.poisson",
-            d.poisson,
-            -1.0,
-            false,
-            0.5,
-            false,
-            "(-1, 0.5)",
-        )?;
-        range(
-            "sedimentation.damping",
-            d.damping,
-            0.0,
-            true,
-            10.0,
-            true,
-            "[0, 10]",
-        )?;
-        range(
-            "sedimentation.contact_drag",
-            d.contact_drag,
-            0.0,
-            true,
-            100.0,
-            true,
-            "[0, 100]",
-        )?;
-        positive("sedimentation.wall_stiffness", d.wall_stiffness)?;
-        range(
-            "sedimentation.wall_damping_ratio",
-            d.wall_damping_ratio,
-            0.0,
-            true,
-            10.0,
-            true,
-            "[0, 10]",
-        )?;
-        range(
-            "sedimentation.kinetic_threshold",
-            d.kinetic_threshold,
-            0.0,
-            false,
-            1.0,
-            true,
-            "(0, 1]",
-        )?;
-        range(
-            "sedimentation.force_threshold",
-            d.force_threshold,
-            0.0,
-            false,
-            1.0,
-            true,
-            "(0, 1]",
-        )?;
-        range(
-            "sedimentation.steps_per_contact",
-            d.steps_per_contact,
-            5.0,
-            true,
-            1e4,
-            true,
-            "[5, 10000]",
-        )?;
-        at_least(
-            "sedimentation.max_steps_per_grain",
-            d.max_steps_per_grain,
-            1,
-        )?;
-        range(
-            "sedimentation.release_height_radii",
-            d.release_height_radii,
-            0.0,
-            true,
-            100.0,
-            true,
-            "[0, 100]",
-        )?;
-
-        let m = &self.material;
-        positive("material.beam_youngs_modulus_pa", m.beam_youngs_modulus_pa)?;
-        range(
-            "material.beam_poisson",
-            m.beam_poisson,
-            -1.0,
-            false,
-            0.5,
-            false,
-            "(-1, 0.5)",
-        )?;
-        positive(
-            "material.particle_youngs_modulus_pa",
-            m.particle_youngs_modulus_pa,
-        )?;
-        range(
-            "material.particle_poisson",
-            m.particle_poisson,
-            -1.0,
-            false,
-            0.5,
-            false,
-            "(-1, 0.5)",
-        )?;
-        positive("material.density_kg_m3", m.density_kg_m3)?;
-        range(
-            "material.friction",
-            m.friction,
-            0.0,
-            true,
-            100.0,
-            true,
-            "[0, 100]",
-        )?;
-        let bo = &self.bonds;
-        if bo.max_length_ratio != 0.0 {
-            range(
-                "bonds.max_length_ratio",
-                bo.max_length_ratio,
-                1.0,
-                true,
-                100.0,
-                true,
-                "0 (every Delaunay edge) or [1, 100]",
-            )?;
-        }
-        range(
-            "bonds.strain_threshold",
-            bo.strain_threshold,
-            0.0,
-            false,
-            1.0,
-            true,
-            "(0, 1]",
-        )?;
-        range(
-            "bonds.bending_threshold_deg",
-            bo.bending_threshold_deg,
-            0.0,
-            false,
-            90.0,
-            true,
-            "(0, 90]",
-        )?;
-        if bo.weibull_shape != 0.0 {
-            range(
-                "bonds.weibull_shape",
-                bo.weibull_shape,
-                0.5,
-                true,
-                100.0,
-                true,
-                "0 (no threshold disorder) or [0.5, 100]",
-            )?;
-        }
-        range(
-            "material.rolling_friction",
-            m.rolling_friction,
-            0.0,
-            true,
-            1.0,
-            true,
-            "[0, 1]",
-        )?;
-        let c = &self.compression;
-        range(
-            "compression.strain_per_step",
-            c.strain_per_step,
-            1e-11,
-            true,
-            1e-3,
-            true,
-            "[1e-11, 1e-3]",
-        )?;
-        range(
-            "compression.layer_thickness_rmax",
-            c.layer_thickness_rmax,
-            0.0,
-            false,
-            100.0,
-            true,
-            "(0, 100] (a run also needs free grains between the layers)",
-        )?;
-        range(
-            "compression.dt_fraction",
-            c.dt_fraction,
-            0.0,
-            false,
-            0.5,
-            true,
-            "(0, 0.5]",
-        )?;
-        range(
-            "compression.ramp_transits",
-            c.ramp_transits,
-            0.0,
-            true,
-            100.0,
-            true,
-            "[0, 100]",
-        )?;
-        range(
-            "compression.beam_damping_ratio",
-            c.beam_damping_ratio,
-            0.0,
-            true,
-            2.0,
-            true,
-            "[0, 2]",
-        )?;
-        range(
-            "compression.beam_viscosity_dt",
-            c.beam_viscosity_dt,
-            0.0,
-            true,
-            100.0,
-            true,
-            "[0, 100]",
-        )?;
-        range(
-            "compression.local_damping",
-            c.local_damping,
-            0.0,
-            true,
-            1.0,
-            false,
-            "[0, 1)",
-        )?;
-        range(
-            "compression.local_damping_cutoff",
-            c.local_damping_cutoff,
-            0.0,
-            true,
-            1.0,
-            true,
-            "[0, 1]",
-        )?;
-        range(
-            "compression.rolling_viscosity",
-            c.rolling_viscosity,
-            0.0,
-            false,
-            1.0,
-            true,
-            "(0, 1]",
-        )?;
-        range(
-            "compression.tangential_viscosity",
-            c.tangential_viscosity,
-            0.0,
-            false,
-            1.0,
-            true,
-            "(0, 1]",
-        )?;
-        range(
-            "compression.contact_damping_dt",
-            c.contact_damping_dt,
-            0.0,
-            true,
-            100.0,
-            true,
-            "[0, 100]",
-        )?;
-        range(
-            "compression.tangential_ratio",
-            c.tangential_ratio,
-            0.0,
-            false,
-            10.0,
-            true,
-            "(0, 10]",
-        )?;
-        range(
-            "compression.skin_rmin",
-            c.skin_rmin,
-            0.0,
-            false,
-            10.0,
-            true,
-            "(0, 10]",
-        )?;
-        range(
-            "compression.stop_stress_fraction",
-            c.stop_stress_fraction,
-            0.0,
-            true,
-            1.0,
-            false,
-            "[0, 1)",
-        )?;
-        range(
-            "compression.post_peak_strain",
-            c.post_peak_strain,
-            0.0,
-            false,
-            0.5,
-            true,
-            "(0, 0.5]",
-        )?;
-        range(
-            "compression.max_strain",
-            c.max_strain,
-            0.0,
-            false,
-            0.5,
-            true,
-            "(0, 0.5]",
-        )?;
-        at_least("compression.record_every", c.record_every, 1)?;
-        range(
-            "compression.modulus_fit_low",
-            c.modulus_fit_low,
-            0.0,
-            true,
-            1.0,
-            false,
-            "[0, 1)",
-        )?;
-        range(
-            "compression.modulus_fit_high",
-            c.modulus_fit_high,
-            c.modulus_fit_low,
-            false,
-            1.0,
-            true,
-            "(compression.modulus_fit_low, 1]",
-        )?;
-        range(
-            "compression.yield_deviation",
-            c.yield_deviation,
-            0.0,
-            false,
-            1.0,
-            false,
-            "(0, 1)",
-        )?;
-        range(
-            "compression.elastic_check_fraction",
-            c.elastic_check_fraction,
-            0.0,
-            false,
-            1.0,
-            false,
-            "(0, 1)",
-        )?;
-        let b = &self.bursts;
-        range(
-            "bursts.tc_steps",
-            b.tc_steps,
-            0.0,
-            false,
-            1e9,
-            true,
-            "(0, 1e9]",
-        )?;
-        range(
-            "bursts.tc_crossing_fraction",
-            b.tc_crossing_fraction,
-            0.0,
-            true,
-            1e3,
-            true,
-            "[0, 1000] (0 = use tc_steps)",
-        )?;
-        at_least("bursts.window", b.window as u64, 10)?;
-        range(
-            "bursts.strain_bin",
-            b.strain_bin,
-            1e-6,
-            true,
-            1.0,
-            true,
-            "[1e-6, 1]",
-        )?;
-        at_least("bursts.moving_average", b.moving_average as u64, 1)?;
+        let table = toml::Table::try_from(self).expect("a Config serialises to TOML");
+        params::check(&table)?;
         // Scales that keep a run finite: at most 10⁹ steps to max_strain (strain bins of at
         // least 1e-6 keep their number below 10⁶ within max_strain ≤ 0.5).
         let c = &self.compression;
@@ -1074,14 +644,37 @@ impl Config {
                 ),
             });
         }
-        if self.threads > 1024 {
-            return Err(ConfigError::Invalid {
-                param: "threads".into(),
-                value: self.threads.to_string(),
-                allowed: "[0, 1024] (0 = one per core)".into(),
-            });
-        }
         Ok(())
+    }
+
+    /// Every parameter as a table, one line each: the dotted key, this configuration's value,
+    /// the unit and the allowed values (`crackle config --params`).
+    pub fn parameter_table(&self) -> String {
+        let table = toml::Table::try_from(self).expect("a Config serialises to TOML");
+        let rows: Vec<[String; 4]> = params::PARAMS
+            .iter()
+            .map(|p| {
+                let value = params::lookup(&table, p.key)
+                    .map(|v| match v {
+                        toml::Value::String(s) => s.clone(),
+                        v => v.to_string(),
+                    })
+                    .unwrap_or_default();
+                [
+                    p.key.to_string(),
+                    value,
+                    p.unit.to_string(),
+                    p.allowed_text(),
+                ]
+            })
+            .collect();
+        let width = |i: usize| rows.iter().map(|r| r[i].chars().count()).max().unwrap_or(0);
+        let (w0, w1, w2) = (width(0), width(1), width(2));
+        let mut out = format!("{:w0$}  {:w1$}  {:w2$}  allowed\n", "key", "value", "unit");
+        for [k, v, u, a] in rows {
+            out += &format!("{k:w0$}  {v:w1$}  {u:w2$}  {a}\n");
+        }
+        out
     }
 
     /// The configuration as TOML text (what `--config` accepts).
@@ -1169,53 +762,6 @@ fn shown(v: f64) -> String {
 
 fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
-}
-
-fn positive(param: &str, v: f64) -> Result<(), ConfigError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(ConfigError::Invalid {
-            param: param.into(),
-            value: shown(v),
-            allowed: "a finite number > 0".into(),
-        })
-    }
-}
-
-/// An integer parameter that must be at least `min`.
-fn at_least(param: &str, v: u64, min: u64) -> Result<(), ConfigError> {
-    if v >= min {
-        Ok(())
-    } else {
-        Err(ConfigError::Invalid {
-            param: param.into(),
-            value: v.to_string(),
-            allowed: format!("≥ {min}"),
-        })
-    }
-}
-
-fn range(
-    param: &str,
-    v: f64,
-    lo: f64,
-    lo_closed: bool,
-    hi: f64,
-    hi_closed: bool,
-    allowed: &str,
-) -> Result<(), ConfigError> {
-    let above = if lo_closed { v >= lo } else { v > lo };
-    let below = if hi_closed { v <= hi } else { v < hi };
-    if v.is_finite() && above && below {
-        Ok(())
-    } else {
-        Err(ConfigError::Invalid {
-            param: param.into(),
-            value: shown(v),
-            allowed: allowed.into(),
-        })
-    }
 }
 
 /// A TOML parse error of `text` as one line naming the line and what is there (the parser's
