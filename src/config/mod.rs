@@ -36,11 +36,11 @@ impl Preset {
     pub fn config(self) -> Config {
         let mut c = Config::default();
         match self {
-            Preset::Small => {
-                c.sample.diameter_rmin = PAPER_DIAMETER_RMIN / 2.0;
-                c.sample.height_rmin = PAPER_HEIGHT_RMIN / 2.0;
+            Preset::Small => {}
+            Preset::Paper => {
+                c.sample.diameter_rmin = PAPER_DIAMETER_RMIN;
+                c.sample.height_rmin = PAPER_HEIGHT_RMIN;
             }
-            Preset::Paper => {}
             Preset::Million => {
                 // (10⁶ / 20 000)^(1/3) = 3.684: same aspect ratio, fifty times the volume.
                 c.sample.diameter_rmin = PAPER_DIAMETER_RMIN * 3.684;
@@ -69,6 +69,11 @@ pub const MAX_SEED: u64 = i64::MAX as u64;
 pub const PAPER_DIAMETER_RMIN: f64 = 438.57;
 /// Cylinder height of the paper's samples, in units of `R_min`.
 pub const PAPER_HEIGHT_RMIN: f64 = 1008.71;
+/// Cylinder diameter of the `small` preset (the default): half the paper's, the same aspect
+/// ratio and grain sizes, an eighth of the volume (≈ 2 500 grains).
+pub const SMALL_DIAMETER_RMIN: f64 = PAPER_DIAMETER_RMIN / 2.0;
+/// Cylinder height of the `small` preset.
+pub const SMALL_HEIGHT_RMIN: f64 = PAPER_HEIGHT_RMIN / 2.0;
 
 /// Every parameter of a run. Field docs give meaning, unit and default.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -97,7 +102,7 @@ pub struct Config {
 impl Default for Config {
     fn default() -> Self {
         Config {
-            preset: Preset::Paper,
+            preset: Preset::Small,
             seed: 1,
             threads: 0,
             sample: SampleConfig::default(),
@@ -124,9 +129,11 @@ pub struct SampleConfig {
     /// does not give it; 0.70 makes a paper-size cylinder hold ≈ 20 000 grains (see
     /// docs/sample.md for the calibration).
     pub sigma_r: f64,
-    /// Cylinder diameter `D0` in units of `R_min`. Default 438.57 (the paper's).
+    /// Cylinder diameter `D0` in units of `R_min`. Default 219.285 (`small`; the paper's,
+    /// preset `paper`, is 438.57).
     pub diameter_rmin: f64,
-    /// Cylinder height `H0` in units of `R_min`. Default 1008.71 (the paper's).
+    /// Cylinder height `H0` in units of `R_min`. Default 504.355 (`small`; the paper's is
+    /// 1008.71).
     pub height_rmin: f64,
     /// Two grains count as touching in the packing statistics when the gap between their
     /// surfaces is below this fraction of the smaller radius. Dimensionless, default 0.05.
@@ -140,8 +147,8 @@ impl Default for SampleConfig {
             radius_ratio: 20.0,
             mean_radius_rmin: 5.0,
             sigma_r: 0.70,
-            diameter_rmin: PAPER_DIAMETER_RMIN,
-            height_rmin: PAPER_HEIGHT_RMIN,
+            diameter_rmin: SMALL_DIAMETER_RMIN,
+            height_rmin: SMALL_HEIGHT_RMIN,
             contact_gap_tol: 0.05,
         }
     }

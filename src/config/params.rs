@@ -619,11 +619,6 @@ mod tests {
             let p = param(key).unwrap();
             assert_eq!(unit, p.unit, "unit of {key}");
             assert_eq!(*allowed, p.allowed_text(), "allowed values of {key}");
-            if key == "preset" {
-                // The doc gives the command line's default; `Config::default()` is the paper's.
-                assert_eq!(default, "`small`");
-                continue;
-            }
             let value = lookup(&defaults, key).unwrap();
             assert!(
                 same_default(default, value),
