@@ -250,7 +250,7 @@ fn run_writes_the_documented_files() {
         &cfg,
         "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
          diameter_rmin = 40.0\nheight_rmin = 92.0\n\
-         [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.005\n",
+         [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.012\n",
     )
     .unwrap();
     let out = dir.join("out");
@@ -385,8 +385,33 @@ fn run_writes_the_documented_files() {
     )
     .unwrap();
     assert_eq!(config, resolved);
-    let rrd = std::fs::metadata(out.join("run.rrd")).unwrap();
-    assert!(rrd.len() > 1000, "run.rrd has {} bytes", rrd.len());
+    // The recording holds the run: read back, its stress curve is stress_strain.csv's, point
+    // for point (MPa), and its bursts closed live (`bursts/size`, at each burst's last step)
+    // and the final burst series are bursts.csv's, burst for burst.
+    let rec = crackle::telemetry::read::Recording::open_complete(&out.join("run.rrd")).unwrap();
+    let column = |file: &str, x: usize, y: usize, scale: f64| -> Vec<(i64, f64)> {
+        read(file)
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[x].parse().unwrap(), f[y].parse::<f64>().unwrap() * scale)
+            })
+            .collect()
+    };
+    let curve = column("stress_strain.csv", 0, 3, 1e-6);
+    assert!(curve.len() > 10, "{} points", curve.len());
+    assert_eq!(rec.scalars(crackle::telemetry::entities::STRESS), curve);
+    let bursts = column("bursts.csv", 3, 1, 1.0);
+    assert!(bursts.len() > 3, "{} bursts", bursts.len());
+    assert_eq!(
+        rec.scalars(crackle::telemetry::entities::BURST_SIZE),
+        bursts
+    );
+    assert_eq!(
+        rec.scalars(crackle::telemetry::entities::FINAL_SIZE),
+        bursts
+    );
     // `crackle analyze` recomputes the same statistics from the tables alone.
     let before = read("summary.json");
     let status = crackle()

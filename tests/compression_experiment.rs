@@ -1,6 +1,5 @@
 //! The compression experiment on a tiny sample at a higher strain rate (model.md §6–§8):
-//! the stress rises linearly with a positive modulus of the scale of the beams' `E_b`
-//! (a network of Delaunay beams is softer than its cement, never stiffer than ~1.2 E_b),
+//! the stress rises linearly with the modulus of the implicit solution of the same sample,
 //! beams break, bursts are maximal runs of breaks closer than `t_c`, the break log and the
 //! burst table agree (sizes sum to the broken-beam count, energies add up), fragments
 //! partition the grains, the closed-form strain of the ramped loading is where the top layer
@@ -72,11 +71,19 @@ fn two_runs() -> &'static (RunResult, RunResult) {
 fn stress_rises_linearly_then_beams_break() {
     let (r, _) = two_runs();
     let s = &r.summary;
-    let e_b = tiny_config(0).material.beam_youngs_modulus_pa;
     assert!(s.particles > 500, "{} grains", s.particles);
+    // The fitted modulus is the network's: the implicit quasi-static solution of the same
+    // sample (model.md §9) within 1 % (0.2 % measured; the run is loaded 2.8× faster than
+    // the paper, and the fit spans 10–50 % of σ_c, where the first beams have broken).
+    let implicit = {
+        let c = prepare(tiny_packing(), &tiny_config(0)).unwrap();
+        crackle::implicit::solve_compression(&c, 1e-4)
+            .unwrap()
+            .modulus_pa
+    };
     assert!(
-        s.youngs_modulus_pa > 0.1 * e_b && s.youngs_modulus_pa < 1.2 * e_b,
-        "modulus {} Pa against E_b = {e_b} Pa",
+        (s.youngs_modulus_pa - implicit).abs() < 0.01 * implicit,
+        "modulus {} Pa against the implicit {implicit} Pa",
         s.youngs_modulus_pa
     );
     // Linear before the first break: a straight line explains σ to 2 % of its range.
@@ -109,7 +116,15 @@ fn stress_rises_linearly_then_beams_break() {
     );
     assert!(s.broken_beams > 10, "{} beams broke", s.broken_beams);
     assert!(s.first_break_strain > 0.0 && s.first_break_strain < s.peak_strain);
-    assert!(s.peak_stress_pa > 0.0);
+    // The peak is the curve's largest stress, at or above the elastic branch's.
+    let curve_max = r
+        .record
+        .curve
+        .iter()
+        .map(|p| p.stress_pa)
+        .fold(f64::MIN, f64::max);
+    assert_eq!(s.peak_stress_pa, curve_max);
+    assert!(s.peak_stress_pa >= y.iter().cloned().fold(f64::MIN, f64::max));
 }
 
 #[test]
