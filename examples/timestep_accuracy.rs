@@ -1,7 +1,7 @@
 //! How large a time step the Gear predictor–corrector of the bonded dynamics stands
-//! (model.md §5; docs/performance.md, "Steps per strain"): for each `dt_fraction` (Δt as a
-//! fraction of `2/ω_max`, the stability limit of the stiffest beam channel over its lightest
-//! grain), the frequency error and the amplitude change per period of one beam's axial
+//! (model.md §5; docs/performance.md, "How large a step the Gear scheme stands"): for each
+//! `dt_fraction` (Δt as a fraction of `2/ω_max`, the stability limit of the stiffest beam
+//! channel over its lightest grain), the frequency error and the amplitude change per period of one beam's axial
 //! oscillation (known answer `ω = √(k/m)`), and the energy drift of an undamped cluster of
 //! 40 bonded grains of the `small` sample over 10⁴ steps.
 //!
