@@ -31,11 +31,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::bonds::beam::{
-    BeamKernel, BeamLoad, BreakThresholds, Dominant, break_criterion, break_criterion_fast,
-    deformation, deformation_fast, deformation_rotated, elastic_load, elastic_load_fast,
-    stored_energy,
-};
+use crate::bonds::beam::{BeamKernel, BreakThresholds, Dominant, deformation, stored_energy};
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{
     ContactList, ContactParams, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness,
@@ -43,11 +39,15 @@ use crate::contacts::{
 };
 use std::collections::HashSet;
 
+mod bodies;
 mod grains;
+mod loads;
 pub mod timestep;
 mod wide;
 
-use wide::wide_fn;
+pub use bodies::Bodies;
+use loads::{EndLoads, beam_loads, contact_loads, dashpots, gather_chunk};
+
 pub use wide::{avx2_in_use, set_avx2};
 
 /// Grains per parallel chunk of the per-grain loops (each chunk a plain loop).
@@ -99,80 +99,6 @@ pub struct EngineState {
     pub intact: Vec<bool>,
     /// The contact candidates with their tangential history.
     pub contacts: crate::contacts::ContactList,
-}
-
-/// State of the grains, struct of arrays, with the Gear derivatives.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Bodies {
-    /// Positions `r`, m.
-    pub pos: Vec<Vector3<f64>>,
-    /// `Δt ṙ`.
-    pub x1: Vec<Vector3<f64>>,
-    /// `Δt²/2 r̈`.
-    pub x2: Vec<Vector3<f64>>,
-    /// `Δt³/6 r⃛`.
-    pub x3: Vec<Vector3<f64>>,
-    /// Orientations, body → world.
-    pub q: Vec<UnitQuaternion<f64>>,
-    /// Angular velocity `ω`, rad/s.
-    pub w0: Vec<Vector3<f64>>,
-    /// `Δt ω̇`.
-    pub w1: Vec<Vector3<f64>>,
-    /// `Δt²/2 ω̈`.
-    pub w2: Vec<Vector3<f64>>,
-    /// `Δt³/6 ω⃛`.
-    pub w3: Vec<Vector3<f64>>,
-    /// Masses, kg.
-    pub mass: Vec<f64>,
-    /// Moments of inertia `2/5 m R²`, kg·m².
-    pub inertia: Vec<f64>,
-    /// Radii, m.
-    pub radius: Vec<f64>,
-    /// Grains whose motion is prescribed (they keep their velocity; forces on them are
-    /// recorded but not applied).
-    pub fixed: Vec<bool>,
-}
-
-impl Bodies {
-    /// Grains at rest at `pos` with radii `radius` and density `density` (kg/m³).
-    pub fn at_rest(pos: &[Vector3<f64>], radius: &[f64], density: f64) -> Self {
-        let n = pos.len();
-        let zero = vec![Vector3::zeros(); n];
-        let mass: Vec<f64> = radius
-            .iter()
-            .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-            .collect();
-        let inertia = mass
-            .iter()
-            .zip(radius)
-            .map(|(m, r)| 0.4 * m * r * r)
-            .collect();
-        Bodies {
-            pos: pos.to_vec(),
-            x1: zero.clone(),
-            x2: zero.clone(),
-            x3: zero.clone(),
-            q: vec![UnitQuaternion::identity(); n],
-            w0: zero.clone(),
-            w1: zero.clone(),
-            w2: zero.clone(),
-            w3: zero,
-            mass,
-            inertia,
-            radius: radius.to_vec(),
-            fixed: vec![false; n],
-        }
-    }
-
-    /// Number of grains.
-    pub fn len(&self) -> usize {
-        self.pos.len()
-    }
-
-    /// Whether there are no grains.
-    pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
-    }
 }
 
 /// The time integrator.
@@ -298,13 +224,6 @@ struct GearScratch {
     velocity: Vec<Vector3<f64>>,
 }
 
-/// A contact list with each pair's force on its first grain and moments on both grains.
-type ContactLoads<'a> = (
-    &'a ContactList,
-    &'a [Vector3<f64>],
-    &'a [(Vector3<f64>, Vector3<f64>)],
-);
-
 /// What [`Engine::evaluate`] may skip because its caller did it.
 #[derive(Debug, Clone, Copy)]
 struct Evaluation {
@@ -326,311 +245,9 @@ impl Default for Evaluation {
     }
 }
 
-/// The contacts' loads for the gather, if contacts are on and their loads are current.
-fn contact_loads<'a>(
-    params: &EngineParams,
-    cl: &'a ContactList,
-    force: &'a [Vector3<f64>],
-    moment: &'a [(Vector3<f64>, Vector3<f64>)],
-) -> Option<ContactLoads<'a>> {
-    (params.contacts.is_some() && force.len() == cl.pairs.len() && moment.len() == cl.pairs.len())
-        .then_some((cl, force, moment))
-}
-
 /// One contact's force on its first grain, its moments on the two grains, and its updated
 /// tangential history.
 type ContactResult = (Vector3<f64>, Vector3<f64>, Vector3<f64>, Vector3<f64>);
-
-/// What the gather needs of a beam's load: the force on end a (end b feels exactly its
-/// negative: the element's forces are `±(shear + axial)` and the dashpots' `±axial`, and
-/// negation is exact in floating point) and the two ends' moments. Zero for a broken beam.
-/// 72 bytes instead of the 104 of an `Option<BeamLoad>`: the step is memory-bound.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-struct EndLoads {
-    force_a: Vector3<f64>,
-    moment_a: Vector3<f64>,
-    moment_b: Vector3<f64>,
-}
-
-impl From<BeamLoad> for EndLoads {
-    fn from(l: BeamLoad) -> Self {
-        debug_assert_eq!(l.force_b, -l.force_a);
-        EndLoads {
-            force_a: l.force_a,
-            moment_a: l.moment_a,
-            moment_b: l.moment_b,
-        }
-    }
-}
-
-/// Dashpot coefficients of each beam for the damping ratio `zeta` and the Kelvin–Voigt time
-/// `time_s`: on the elongation rate (`2ζ√(k m_red) + k A_b`, N·s/m) and on the relative
-/// angular velocity (`2ζ√((EI/l0) I_red) + (EI/l0) A_b`, N·m·s), with the reduced mass and
-/// moment of inertia of the two grains. Empty when both are zero.
-fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64, time_s: f64) -> Vec<[f64; 2]> {
-    if zeta <= 0.0 && time_s <= 0.0 {
-        return Vec::new();
-    }
-    (0..net.len())
-        .map(|k| {
-            let (i, j) = (net.a[k] as usize, net.b[k] as usize);
-            let s = &net.section[k];
-            let m_red = b.mass[i] * b.mass[j] / (b.mass[i] + b.mass[j]);
-            let i_red = b.inertia[i] * b.inertia[j] / (b.inertia[i] + b.inertia[j]);
-            let mut c = [
-                2.0 * zeta * (s.axial_stiffness() * m_red).sqrt(),
-                2.0 * zeta * (s.bending_stiffness() * i_red).sqrt(),
-            ];
-            if time_s > 0.0 {
-                c[0] += s.axial_stiffness() * time_s;
-                c[1] += s.bending_stiffness() * time_s;
-            }
-            c
-        })
-        .collect()
-}
-
-/// How many beams ahead the beam loop asks for its upper grain's state.
-const PREFETCH_AHEAD: usize = 8;
-
-/// Asks the CPU to bring `x`'s cache line closer; changes nothing else.
-#[inline(always)]
-fn prefetch<T>(x: &T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is a hint: it neither reads nor writes memory as far as the program
-    // is concerned, and `x` is a valid reference anyway.
-    unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-            (x as *const T).cast::<i8>(),
-        );
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = x;
-}
-
-/// What the beam pass reads: the network, the grains' state at the evaluation point and the
-/// per-beam constants.
-struct BeamInputs<'a> {
-    net: &'a BeamNetwork,
-    params: &'a EngineParams,
-    dashpot: &'a [[f64; 2]],
-    threshold_factors: &'a [[f64; 2]],
-    kernels: &'a [BeamKernel],
-    pos: &'a [Vector3<f64>],
-    rot: &'a [Matrix3<f64>],
-    vel: &'a [Vector3<f64>],
-    w: &'a [Vector3<f64>],
-}
-
-wide_fn! {
-    /// The loads of the beams `first..first + loads.len()` into `loads`, and the beams among
-    /// them over their breaking criterion (in beam order) into `over`.
-    fn beam_chunk(
-        inp: &BeamInputs,
-        first: usize,
-        loads: &mut [EndLoads],
-        over: &mut Vec<(usize, Dominant)>,
-    ) {
-        let BeamInputs {
-            net,
-            params,
-            dashpot,
-            threshold_factors,
-            kernels,
-            pos,
-            rot,
-            vel,
-            w,
-        } = *inp;
-        let damped = dashpot.len() == net.len();
-        let disorder = threshold_factors.len() == net.len();
-        let fast = kernels.len() == net.len();
-        // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
-        // so that the loop checks only the two grain indices of each beam.
-        let n = loads.len();
-        let beams = first..first + n;
-        let (ends_a, ends_b, intact) = (
-            &net.a[beams.clone()],
-            &net.b[beams.clone()],
-            &net.intact[beams.clone()],
-        );
-        let kernels = if fast { &kernels[beams.clone()] } else { &[] };
-        let dashpot = if damped { &dashpot[beams.clone()] } else { &[] };
-        let factors = if disorder {
-            &threshold_factors[beams]
-        } else {
-            &[]
-        };
-        let grains = pos.len();
-        let (rot, vel, w) = (&rot[..grains], &vel[..grains], &w[..grains]);
-        for o in 0..n {
-            let k = first + o;
-            // The upper grain of a beam a few beams on is anywhere in the next layer up, out
-            // of the caches in a large sample: ask for it now.
-            if let Some(&ahead) = ends_b.get(o + PREFETCH_AHEAD) {
-                let j = (ahead as usize).min(grains - 1);
-                prefetch(&rot[j]);
-                prefetch(&rot[j].m33);
-                prefetch(&pos[j]);
-                prefetch(&vel[j]);
-                prefetch(&w[j]);
-            }
-            let load_out = &mut loads[o];
-            if !intact[o] {
-                *load_out = EndLoads::default();
-                continue;
-            }
-            let (i, j) = (ends_a[o] as usize, ends_b[o] as usize);
-            let scaled;
-            let thresholds = if disorder {
-                let [fs, fa] = factors[o];
-                scaled = params.thresholds.scaled(fs, fa);
-                &scaled
-            } else {
-                &params.thresholds
-            };
-            // The kernel when every beam has one (grains bonded in their reference
-            // orientation), the general element otherwise.
-            let (d, mut load, criterion) = if fast {
-                let kernel = &kernels[o];
-                let d = deformation_fast(kernel, pos[i], &rot[i], pos[j], &rot[j]);
-                let criterion = params
-                    .breaking
-                    .then(|| break_criterion_fast(kernel, &d, thresholds))
-                    .flatten();
-                (d, elastic_load_fast(kernel, &d), criterion)
-            } else {
-                let s = &net.section[k];
-                let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
-                let criterion = params
-                    .breaking
-                    .then(|| break_criterion(s, &d, thresholds))
-                    .flatten();
-                (d, elastic_load(s, &d), criterion)
-            };
-            if damped {
-                // Dashpots on the elongation rate and on the relative angular velocity.
-                let [c_axial, c_spin] = dashpot[o];
-                let axial = d.axis * (c_axial * (vel[j] - vel[i]).dot(&d.axis));
-                let spin = if params.beam_damping_rotation {
-                    (w[j] - w[i]) * c_spin
-                } else {
-                    Vector3::zeros()
-                };
-                load.force_a += axial;
-                load.force_b -= axial;
-                load.moment_a += spin;
-                load.moment_b -= spin;
-            }
-            *load_out = EndLoads::from(load);
-            if let Some((v, dominant)) = criterion
-                && v > 1.0
-            {
-                over.push((k, dominant));
-            }
-        }
-    }
-}
-
-/// Loads of every beam for grains at `pos` with orientations `q`, velocities `vel` and
-/// angular velocities `w`, computed in parallel into `loads`; returns the beams whose breaking
-/// criterion exceeds 1, in beam order, with the term that dominated (found in the same pass,
-/// so that no per-beam criterion is stored and read again). `rot` holds the grains' rotation
-/// matrices if `rot_ready`, else it is filled with them first.
-#[allow(clippy::too_many_arguments)]
-fn beam_loads(
-    net: &BeamNetwork,
-    params: &EngineParams,
-    dashpot: &[[f64; 2]],
-    threshold_factors: &[[f64; 2]],
-    kernels: &[BeamKernel],
-    pos: &[Vector3<f64>],
-    q: &[UnitQuaternion<f64>],
-    vel: &[Vector3<f64>],
-    w: &[Vector3<f64>],
-    rot: &mut Vec<Matrix3<f64>>,
-    rot_ready: bool,
-    loads: &mut [EndLoads],
-) -> Vec<(usize, Dominant)> {
-    // Each grain's orientation as a matrix once, not once per beam end.
-    if !rot_ready {
-        rot.resize(q.len(), Matrix3::identity());
-        rot.par_chunks_mut(GRAIN_CHUNK)
-            .zip(q.par_chunks(GRAIN_CHUNK))
-            .for_each(|(rot, q)| grains::rotation_matrices(rot, q));
-    }
-    let inp = BeamInputs {
-        net,
-        params,
-        dashpot,
-        threshold_factors,
-        kernels,
-        pos,
-        rot,
-        vel,
-        w,
-    };
-    // Fixed chunks, each a plain loop; the chunks' lists concatenated in chunk order are the
-    // same for any thread count.
-    const CHUNK: usize = 1024;
-    let per_chunk: Vec<Vec<(usize, Dominant)>> = loads
-        .par_chunks_mut(CHUNK)
-        .enumerate()
-        .map(|(c, chunk)| {
-            let mut over = Vec::new();
-            beam_chunk(&inp, c * CHUNK, chunk, &mut over);
-            over
-        })
-        .collect();
-    per_chunk.into_iter().flatten().collect()
-}
-
-wide_fn! {
-    /// The gather of the grains `first..first + force.len()`: each grain's external force,
-    /// its beams' loads in incidence order, then its contacts' in theirs (`contacts`: the
-    /// list and each pair's force on its first grain and moments on both).
-    fn gather_chunk(
-        first: usize,
-        force: &mut [Vector3<f64>],
-        moment: &mut [Vector3<f64>],
-        external: &[Vector3<f64>],
-        loads: &[EndLoads],
-        offsets: &[usize],
-        incidence: &[(u32, bool)],
-        contacts: Option<ContactLoads>,
-    ) {
-        for (o, (f_out, m_out)) in force.iter_mut().zip(moment.iter_mut()).enumerate() {
-            let i = first + o;
-            let mut f = external[i];
-            let mut m = Vector3::zeros();
-            for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
-                let load = &loads[k as usize];
-                if is_a {
-                    f += load.force_a;
-                    m += load.moment_a;
-                } else {
-                    f -= load.force_a;
-                    m += load.moment_b;
-                }
-            }
-            if let Some((cl, contact_force, contact_moment)) = contacts {
-                for &(k, first) in &cl.incidence[cl.offsets[i]..cl.offsets[i + 1]] {
-                    let c = contact_force[k as usize];
-                    let (m_first, m_second) = contact_moment[k as usize];
-                    if first {
-                        f += c;
-                        m += m_first;
-                    } else {
-                        f -= c;
-                        m += m_second;
-                    }
-                }
-            }
-            *f_out = f;
-            *m_out = m;
-        }
-    }
-}
 
 impl Engine {
     /// Contact forces of the candidate pairs at positions `pos` and velocities `vel`, one
