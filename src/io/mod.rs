@@ -1,0 +1,148 @@
+//! Files: the packing table and its metadata (`packing.rs`), the run's tables and their
+//! readers (`tables.rs`), the exports to LAMMPS and VTK (`export.rs`), the run's settings and
+//! JSON reports. Every file is written to a temporary name beside its destination and renamed
+//! into place when complete, so an interrupted or failed write never leaves half a file, and
+//! never replaces an earlier result with one.
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use crate::error::{Error, Result};
+
+mod export;
+mod packing;
+mod tables;
+
+pub use export::{lammps_data, vtk_polydata};
+pub use packing::{PACKING_HEADER, PackingMeta, packing_csv, read_packing, write_packing};
+pub use tables::*;
+
+pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
+    Error::Io {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    }
+}
+
+/// Creates `dir` (and its parents) if needed and checks that files can be written in it.
+pub fn prepare_out_dir(dir: &Path) -> Result<()> {
+    fs::create_dir_all(dir).map_err(|e| io_err(dir, format!("cannot create directory: {e}")))?;
+    let probe = dir.join(".crackle-write-test");
+    fs::write(&probe, b"").map_err(|e| io_err(dir, format!("directory is not writable: {e}")))?;
+    let _ = fs::remove_file(&probe);
+    Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary file and a rename.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let tmp = temp_name(path);
+    let result = (|| {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    result.map_err(|e| {
+        let _ = fs::remove_file(&tmp);
+        io_err(path, format!("cannot write: {e}"))
+    })
+}
+
+fn temp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp-{}", std::process::id()))
+}
+
+/// The run's resolved settings in its directory: every parameter, as `crackle config`
+/// prints them (what `crackle analyze` and `crackle versus-paper` read back).
+pub const CONFIG_FILE: &str = "config.toml";
+
+/// Writes `config` as `dir/config.toml`.
+pub fn write_config(dir: &Path, config: &crate::Config) -> Result<()> {
+    write_atomic(&dir.join(CONFIG_FILE), config.to_toml().as_bytes())
+}
+
+/// Reads a configuration written by [`write_config`] (laid over its preset, validated).
+pub fn read_config(path: &Path) -> Result<crate::Config> {
+    let text = fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
+    Ok(crate::Config::resolve(
+        Some((&path.display().to_string(), &text)),
+        &crate::Overrides::default(),
+    )?)
+}
+
+/// Writes `value` as pretty JSON (NaN as `null`) to `path`, atomically.
+pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
+    let json = serde_json::to_string_pretty(value).expect("crackle's reports serialise");
+    write_atomic(path, format!("{json}\n").as_bytes())
+}
+
+/// A float as the shortest decimal that reads back to the same bits; empty for NaN.
+pub(crate) fn num(x: f64) -> String {
+    if x.is_nan() {
+        String::new()
+    } else {
+        format!("{x}")
+    }
+}
+
+/// Reads a CSV table with the given header into rows of fields, with errors naming the
+/// file, line and column.
+pub(crate) fn read_table(path: &Path, header: &str) -> Result<Vec<Vec<String>>> {
+    let text = fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
+    let mut lines = text.lines();
+    let found = lines.next().unwrap_or("");
+    if found.trim() != header {
+        return Err(Error::Format {
+            path: path.to_path_buf(),
+            message: format!("line 1: expected the header `{header}`, found `{found}`"),
+        });
+    }
+    let columns = header.split(',').count();
+    lines
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| {
+            let fields: Vec<String> = l.split(',').map(|f| f.trim().to_string()).collect();
+            if fields.len() != columns {
+                return Err(Error::Format {
+                    path: path.to_path_buf(),
+                    message: format!(
+                        "line {}: expected {columns} fields, found {}",
+                        i + 2,
+                        fields.len()
+                    ),
+                });
+            }
+            Ok(fields)
+        })
+        .collect()
+}
+
+pub(crate) fn field<T: std::str::FromStr>(
+    path: &Path,
+    header: &str,
+    row: &[String],
+    line: usize,
+    column: &str,
+) -> Result<T> {
+    let k = header
+        .split(',')
+        .position(|c| c == column)
+        .expect("known column");
+    let v = &row[k];
+    if v.is_empty() {
+        // An empty field is NaN for floats; other types reject it below.
+        if let Ok(x) = "NaN".parse::<T>() {
+            return Ok(x);
+        }
+    }
+    v.parse::<T>().map_err(|_| Error::Format {
+        path: path.to_path_buf(),
+        message: format!("line {line}: column {column}: expected a number, found `{v}`"),
+    })
+}
