@@ -494,34 +494,20 @@ impl Config {
             None => toml::Table::new(),
         };
         let file_preset = match table.get("preset") {
-            Some(v) => Some(
-                v.clone()
-                    .try_into::<Preset>()
-                    .map_err(|_| ConfigError::Invalid {
-                        param: "preset".into(),
-                        value: v.to_string(),
-                        allowed: "one of \"small\", \"paper\", \"million\"".into(),
-                    })?,
-            ),
+            Some(v) => Some(v.clone().try_into::<Preset>().map_err(|_| {
+                ConfigError::Invalid {
+                    param: "preset".into(),
+                    value: v.to_string(),
+                    allowed: params::param("preset")
+                        .expect("preset is a parameter")
+                        .allowed_text(),
+                }
+            })?),
             None => None,
         };
         let preset = cli.preset.or(file_preset).unwrap_or(Preset::Small);
-        let mut merged = match toml::Value::try_from(preset.config()) {
-            Ok(toml::Value::Table(t)) => t,
-            _ => unreachable!("a Config serialises to a TOML table"),
-        };
         let source = file.map(|f| f.0).unwrap_or("defaults");
-        check_keys(source, "", &merged, &table)?;
-        let given = table.clone();
-        merge(&mut merged, table);
-        let mut config: Config =
-            toml::Value::Table(merged)
-                .try_into()
-                .map_err(|e: toml::de::Error| ConfigError::Parse {
-                    file: source.to_string(),
-                    message: one_line(e.message()),
-                })?;
-        config.preset = preset;
+        let (mut config, given) = preset.config().laid_over(source, table)?;
         if let Some(seed) = cli.seed {
             config.seed = seed;
         }
@@ -533,6 +519,32 @@ impl Config {
             .validate()
             .map_err(|e| in_file(e, file.map(|_| (source, &given))))?;
         Ok(config)
+    }
+
+    /// This configuration with the keys of `table` laid over it, not yet validated, and the
+    /// keys given (for naming the file of a value out of range): unknown keys and wrong types
+    /// rejected, naming `source`; the preset stays this one's.
+    fn laid_over(
+        &self,
+        source: &str,
+        table: toml::Table,
+    ) -> Result<(Config, toml::Table), ConfigError> {
+        let mut merged = match toml::Value::try_from(self) {
+            Ok(toml::Value::Table(t)) => t,
+            _ => unreachable!("a Config serialises to a TOML table"),
+        };
+        check_keys(source, "", &merged, &table)?;
+        let given = table.clone();
+        merge(&mut merged, table);
+        let mut config: Config =
+            toml::Value::Table(merged)
+                .try_into()
+                .map_err(|e: toml::de::Error| ConfigError::Parse {
+                    file: source.to_string(),
+                    message: one_line(e.message()),
+                })?;
+        config.preset = self.preset;
+        Ok((config, given))
     }
 
     /// This configuration with the keys of `table` laid over it (unknown keys and wrong types
@@ -551,21 +563,7 @@ impl Config {
                 ),
             });
         }
-        let mut merged = match toml::Value::try_from(self) {
-            Ok(toml::Value::Table(t)) => t,
-            _ => unreachable!("a Config serialises to a TOML table"),
-        };
-        check_keys(source, "", &merged, &table)?;
-        let given = table.clone();
-        merge(&mut merged, table);
-        let mut config: Config =
-            toml::Value::Table(merged)
-                .try_into()
-                .map_err(|e: toml::de::Error| ConfigError::Parse {
-                    file: source.to_string(),
-                    message: one_line(e.message()),
-                })?;
-        config.preset = self.preset;
+        let (config, given) = self.laid_over(source, table)?;
         config
             .validate()
             .map_err(|e| in_file(e, Some((source, &given))))?;
