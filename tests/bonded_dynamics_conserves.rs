@@ -201,8 +201,17 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
 /// A cluster kicked hard enough to break beams, stepped 500 times on `threads` threads; the
 /// bits of the final positions and the breaks.
 fn kicked_trajectory(threads: usize) -> (Vec<u64>, Vec<crackle::engine::BeamBreak>) {
+    kicked_trajectory_with(threads, crackle::engine::Simd::best())
+}
+
+/// [`kicked_trajectory`] with the hot loops' `simd` instances.
+fn kicked_trajectory_with(
+    threads: usize,
+    simd: crackle::engine::Simd,
+) -> (Vec<u64>, Vec<crackle::engine::BeamBreak>) {
     let params = EngineParams {
         beam_damping_ratio: 0.05,
+        simd,
         ..EngineParams::default()
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -249,12 +258,8 @@ fn one_and_two_threads_give_identical_trajectories() {
 #[test]
 fn avx2_and_baseline_loops_give_identical_trajectories() {
     let (a, breaks_a) = kicked_trajectory(1);
-    let avx2 = crackle::engine::avx2_in_use();
-    crackle::engine::set_avx2(false);
-    assert!(!crackle::engine::avx2_in_use());
-    let (b, breaks_b) = kicked_trajectory(1);
-    crackle::engine::set_avx2(true);
-    if !avx2 {
+    let (b, breaks_b) = kicked_trajectory_with(1, crackle::engine::Simd::baseline());
+    if !crackle::engine::Simd::best().avx2() {
         eprintln!("this CPU has no AVX2: both runs took the baseline loops");
     }
     assert!(!breaks_a.is_empty());

@@ -40,6 +40,11 @@ fn tiny_packing() -> &'static Packing {
 }
 
 fn run(threads: usize) -> RunResult {
+    run_with(threads, crackle::engine::Simd::best())
+}
+
+/// The tiny run on `threads` threads with the hot loops' `simd` instances.
+fn run_with(threads: usize, simd: crackle::engine::Simd) -> RunResult {
     let config = tiny_config(threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -48,6 +53,7 @@ fn run(threads: usize) -> RunResult {
     pool.install(|| {
         let packing = tiny_packing();
         let mut c = prepare(packing, &config).unwrap();
+        c.engine.params.simd = simd;
         let record = c.run(&mut crackle::progress::Silent, &mut NoObserver);
         // The strain of the ramp-then-constant loading, in closed form, is where the top
         // layer actually is.
@@ -206,9 +212,10 @@ fn bits(r: &RunResult) -> Vec<u64> {
 #[test]
 fn avx2_and_baseline_loops_give_identical_runs() {
     let (a, _) = two_runs();
-    crackle::engine::set_avx2(false);
-    let b = run(1);
-    crackle::engine::set_avx2(true);
+    if !crackle::engine::Simd::best().avx2() {
+        eprintln!("this CPU has no AVX2: both runs took the baseline loops");
+    }
+    let b = run_with(1, crackle::engine::Simd::baseline());
     assert!(!a.record.breaks.is_empty());
     assert!(
         bits(a) == bits(&b),

@@ -66,9 +66,6 @@ fn timed<T>(repeat: usize, mut work: impl FnMut() -> Result<T>) -> Result<(T, f6
 
 pub fn run(args: BenchArgs) -> Result<()> {
     let config = args.common.resolve()?;
-    if args.no_avx2 {
-        crackle::engine::set_avx2(false);
-    }
     let repeat = args.repeat.max(1);
     match args.stage {
         Stage::Sample => {
@@ -106,6 +103,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 None => sediment(&config, &mut Silent).0,
             };
             let mut run = crackle::experiment::prepare(&packing, &config)?;
+            if args.no_avx2 {
+                run.engine.params.simd = crackle::engine::Simd::baseline();
+            }
+            let avx2 = run.engine.params.simd.avx2();
             let beams = run.engine.net.len();
             for _ in 0..20 {
                 run.step();
@@ -133,7 +134,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         "steps": args.steps,
                         "ns_per_beam_step": ns,
                         "steps_per_sec": per_sec,
-                        "avx2": crackle::engine::avx2_in_use(),
+                        "avx2": avx2,
                     })
                 );
             } else {
@@ -142,11 +143,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                     config.preset.name(),
                     packing.len(),
                     args.steps,
-                    if crackle::engine::avx2_in_use() {
-                        ", AVX2"
-                    } else {
-                        ""
-                    },
+                    if avx2 { ", AVX2" } else { "" },
                 );
             }
         }

@@ -20,6 +20,7 @@ wide_fn! {
     /// some grain is now farther than `√reach2` from where the contact list was built
     /// (`built_at`, all grains; empty: not asked).
     pub(super) fn predict(
+        simd: Simd,
         first: usize,
         built_at: &[V3],
         reach2: f64,
@@ -95,7 +96,7 @@ pub(crate) fn damped(f: V3, v: &V3, alpha: f64) -> V3 {
 
 wide_fn! {
     /// Each grain's orientation as a rotation matrix.
-    pub(super) fn rotation_matrices(rot: &mut [Matrix3<f64>], q: &[UnitQuaternion<f64>]) {
+    pub(super) fn rotation_matrices(simd: Simd, rot: &mut [Matrix3<f64>], q: &[UnitQuaternion<f64>]) {
         for (r, q) in rot.iter_mut().zip(q) {
             *r = q.to_rotation_matrix().into_inner();
         }
@@ -109,6 +110,7 @@ wide_fn! {
     /// predictor's `forward` rotations. A fixed grain keeps its prescribed velocity and
     /// angular velocity.
     pub(super) fn correct(
+        simd: Simd,
         dt: f64,
         local_damping: f64,
         p: &mut [V3],

@@ -118,6 +118,7 @@ wide_fn! {
     /// The loads of the beams `first..first + loads.len()` into `loads`, and the beams among
     /// them over their breaking criterion (in beam order) into `over`.
     fn beam_chunk(
+        simd: Simd,
         inp: &BeamInputs,
         first: usize,
         loads: &mut [EndLoads],
@@ -249,7 +250,7 @@ pub(super) fn beam_loads(
         rot.resize(q.len(), Matrix3::identity());
         rot.par_chunks_mut(GRAIN_CHUNK)
             .zip(q.par_chunks(GRAIN_CHUNK))
-            .for_each(|(rot, q)| grains::rotation_matrices(rot, q));
+            .for_each(|(rot, q)| grains::rotation_matrices(params.simd, rot, q));
     }
     let inp = BeamInputs {
         net,
@@ -270,7 +271,7 @@ pub(super) fn beam_loads(
         .enumerate()
         .map(|(c, chunk)| {
             let mut over = Vec::new();
-            beam_chunk(&inp, c * CHUNK, chunk, &mut over);
+            beam_chunk(params.simd, &inp, c * CHUNK, chunk, &mut over);
             over
         })
         .collect();
@@ -282,6 +283,7 @@ wide_fn! {
     /// its beams' loads in incidence order, then its contacts' in theirs (`contacts`: the
     /// list and each pair's force on its first grain and moments on both).
     pub(super) fn gather_chunk(
+        simd: Simd,
         first: usize,
         force: &mut [Vector3<f64>],
         moment: &mut [Vector3<f64>],

@@ -48,7 +48,7 @@ mod wide;
 pub use bodies::Bodies;
 use loads::{EndLoads, beam_loads, contact_loads, dashpots, gather_chunk};
 
-pub use wide::{avx2_in_use, set_avx2};
+pub use wide::Simd;
 
 /// Grains per parallel chunk of the per-grain loops (each chunk a plain loop).
 const GRAIN_CHUNK: usize = 512;
@@ -144,6 +144,9 @@ pub struct EngineParams {
     pub contacts: Option<ContactParams>,
     /// Time integrator. Default Gear.
     pub integrator: Integrator,
+    /// Which instances of the hot loops run (same bits either way). Default
+    /// [`Simd::best`].
+    pub simd: Simd,
 }
 
 impl Default for EngineParams {
@@ -158,6 +161,7 @@ impl Default for EngineParams {
             breaking: true,
             contacts: None,
             integrator: Integrator::Gear,
+            simd: Simd::best(),
         }
     }
 }
@@ -379,6 +383,7 @@ impl Engine {
             .enumerate()
             .for_each(|(c, (force, moment))| {
                 gather_chunk(
+                    self.params.simd,
                     c * GRAIN_CHUNK,
                     force,
                     moment,
@@ -837,6 +842,7 @@ impl Engine {
             return self.step_verlet();
         }
         let dt = self.dt;
+        let simd = self.params.simd;
         let n = self.bodies.len();
         // 1. Predict; keep the old state of what the corrector needs. Grain by grain, in
         // parallel (each grain's arithmetic is the same whatever the thread).
@@ -884,6 +890,7 @@ impl Engine {
             .map(
                 |(chunk, ((p, x1, x2, x3, vel), q, q_old, w0, w_old, w1, w2, w3, fwd, rot))| {
                     grains::predict(
+                        simd,
                         chunk * c,
                         built_at,
                         reach2,
@@ -970,6 +977,7 @@ impl Engine {
                     ),
                 )| {
                     gather_chunk(
+                        simd,
                         chunk * c,
                         f,
                         tq,
@@ -980,6 +988,7 @@ impl Engine {
                         contacts,
                     );
                     grains::correct(
+                        simd,
                         dt,
                         local_damping,
                         p,
