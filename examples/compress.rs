@@ -32,7 +32,7 @@ fn main() -> anyhow::Result<()> {
         "{} grains, {} beams, dt = {:.3e} s",
         packing.len(),
         compression.engine.net.len(),
-        compression.engine.dt
+        compression.engine.dt()
     );
 
     std::fs::create_dir_all(&out)?;

@@ -39,7 +39,7 @@ fn axial(dt_fraction: f64) -> (f64, f64, f64) {
         e.step();
         let v = e.velocity(1).x;
         if v.signum() != last.signum() && v != 0.0 {
-            turns.push((step as f64 * e.dt, (e.bodies.pos[1].x - 2.0 * r).abs()));
+            turns.push((step as f64 * e.dt(), (e.bodies.pos[1].x - 2.0 * r).abs()));
             if turns.len() == 41 {
                 break;
             }
@@ -49,7 +49,7 @@ fn axial(dt_fraction: f64) -> (f64, f64, f64) {
     let periods = (turns.len() - 1) as f64 / 2.0;
     let measured = 2.0 * std::f64::consts::PI * periods / (turns[turns.len() - 1].0 - turns[0].0);
     let per_period = (turns[turns.len() - 1].1 / turns[0].1).powf(1.0 / periods);
-    (omega * e.dt, measured / omega, per_period)
+    (omega * e.dt(), measured / omega, per_period)
 }
 
 /// The relative energy drift of an undamped 40-grain cluster of `sample` over 10⁴ steps.

@@ -288,13 +288,13 @@ pub fn analyze(
     let packing_fraction = grain_volume / volume;
     let rho_bulk = packing_fraction * config.material.density_kg_m3;
     let wave_speed = (reading.youngs_modulus_pa.max(0.0) / rho_bulk).sqrt();
-    let wave_crossing_steps = 0.5 * c.diameter_m / wave_speed / e.dt;
+    let wave_crossing_steps = 0.5 * c.diameter_m / wave_speed / e.dt();
     let tc_steps = if config.bursts.tc_crossing_fraction > 0.0 && wave_crossing_steps.is_finite() {
         config.bursts.tc_crossing_fraction * wave_crossing_steps
     } else {
         config.bursts.tc_steps
     };
-    let bursts = group_bursts(&record.breaks, tc_steps, e.dt, |n| c.strain_at(n));
+    let bursts = group_bursts(&record.breaks, tc_steps, e.dt(), |n| c.strain_at(n));
     let frags = fragments(&e.net, &e.bodies.mass, &c.initial_positions);
     let band = damage_band(
         &frags,
@@ -353,8 +353,8 @@ pub fn analyze(
         beams: e.net.len(),
         bottom_layer_particles: c.bottom.len(),
         top_layer_particles: c.top.len(),
-        steps: e.step,
-        dt_secs: e.dt,
+        steps: e.steps(),
+        dt_secs: e.dt(),
         strain_per_step: c.strain_per_step,
         top_speed_m_s: c.v0,
         ramp_steps: c.ramp_steps,

@@ -167,7 +167,7 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
     let l0 = 2.0 * r;
     // Pull so that the strain threshold falls half-way between two steps: step n has
     // ε = n v Δt / l0, and ε_th l0 / (v Δt) = 40.5.
-    let v = 0.003 * l0 / (40.5 * e.dt);
+    let v = 0.003 * l0 / (40.5 * e.dt());
     e.set_velocity(1, Vector3::new(v, 0.0, 0.0));
     let mut broke_at = None;
     for _ in 0..100 {
@@ -178,7 +178,7 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
             assert_eq!(b.dominant, crackle::bonds::beam::Dominant::Stretching);
             // The stored energy is that of the stretched beam: ½ k Δl².
             let s = &e.net.section[0];
-            let dl = 41.0 * v * e.dt;
+            let dl = 41.0 * v * e.dt();
             let want = 0.5 * s.axial_stiffness() * dl * dl;
             assert!(
                 (b.energy_j - want).abs() < 1e-6 * want,
@@ -341,7 +341,7 @@ fn cantilever(integrator: Integrator) {
     let f_chain = omega2.sqrt() / (2.0 * std::f64::consts::PI);
     let mu = e.bodies.mass[1] / l0;
     let f1 = 1.8751f64.powi(2) / (2.0 * std::f64::consts::PI) * (ei / (mu * length.powi(4))).sqrt();
-    let steps = (3.5 / f1 / e.dt) as usize;
+    let steps = (3.5 / f1 / e.dt()) as usize;
     let mut crossings = Vec::new();
     let mut prev = e.bodies.pos[n].y;
     for s in 0..steps {
@@ -349,7 +349,7 @@ fn cantilever(integrator: Integrator) {
         let y = e.bodies.pos[n].y;
         if prev < 0.0 && y >= 0.0 {
             // Upward zero crossing, interpolated within the step.
-            crossings.push((s as f64 + prev / (prev - y)) * e.dt);
+            crossings.push((s as f64 + prev / (prev - y)) * e.dt());
         }
         prev = y;
     }
@@ -438,7 +438,7 @@ fn beam_viscosity_damps_as_kelvin_voigt() {
     };
     let (mut e, k) = axial_oscillator(params, 1e-7);
     let omega = (k / e.bodies.mass[1]).sqrt();
-    let zeta = 0.5 * omega * a_dt * e.dt;
+    let zeta = 0.5 * omega * a_dt * e.dt();
     assert!(zeta > 0.01 && zeta < 0.2, "ζ = {zeta}");
     let peaks = turning_points(&mut e, 20_000);
     assert!(peaks.len() >= 6, "{} turning points", peaks.len());
@@ -496,7 +496,7 @@ fn channel_frequencies_are_the_beams_closed_forms_and_the_axial_one_is_observed(
     }
     let fastest = want[0].1.max(want[1].1).max(want[4].1);
     let mut e = Engine::new(bodies, net, EngineParams::default());
-    assert!((e.dt - 0.1 * 2.0 / fastest).abs() < 1e-12 * e.dt);
+    assert!((e.dt() - 0.1 * 2.0 / fastest).abs() < 1e-12 * e.dt());
     // The free pair in axial oscillation.
     let v = 1e-4;
     e.set_velocity(0, Vector3::new(-v, 0.0, 0.0));
@@ -514,7 +514,7 @@ fn channel_frequencies_are_the_beams_closed_forms_and_the_axial_one_is_observed(
     }
     assert!(crossings.len() >= 6, "{} crossings", crossings.len());
     let half = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
-    let observed = std::f64::consts::PI / (half * e.dt);
+    let observed = std::f64::consts::PI / (half * e.dt());
     assert!(
         (observed - want[0].1).abs() < 2e-3 * want[0].1,
         "observed {observed} rad/s against 2k/m: {}",

@@ -323,7 +323,7 @@ fn a_sliding_top_layer_conserves_the_lateral_momentum() {
                 .iter()
                 .map(|&i| c.engine.force[i as usize].x)
                 .sum::<f64>()
-                * c.engine.dt;
+                * c.engine.dt();
         }
         let top_now = top_mass * c.engine.velocity(c.top[0] as usize).x;
         (
@@ -398,7 +398,7 @@ fn rotational_inertia_scaling_lengthens_the_step_and_keeps_the_elastic_response(
         expected > 1.2,
         "rotation limits the tiny sample's step ({expected})"
     );
-    let ratio = b.engine.dt / a.engine.dt;
+    let ratio = b.engine.dt() / a.engine.dt();
     assert!(
         (ratio - expected).abs() < 1e-9 * expected,
         "step grew by {ratio}, the limits say {expected}"

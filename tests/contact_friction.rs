@@ -38,7 +38,7 @@ fn dragged(friction: f64) -> Vec<Sample> {
     let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);
     e.bodies.fixed = vec![true, true];
     e.set_dt(1e-9);
-    let v = 1e-3 * R / (400.0 * e.dt); // slides 1e-3 R in 400 steps
+    let v = 1e-3 * R / (400.0 * e.dt()); // slides 1e-3 R in 400 steps
     e.set_velocity(1, Vector3::new(0.0, v, 0.0));
     let mut out = Vec::new();
     for step in 1..=2000 {
@@ -48,7 +48,7 @@ fn dragged(friction: f64) -> Vec<Sample> {
         let f = e.force[1];
         let f_t = f - n * n.dot(&f);
         let xi = 2.0 * R - d.norm();
-        let slide = step as f64 * v * e.dt;
+        let slide = step as f64 * v * e.dt();
         out.push((slide, xi, n.dot(&f), f_t, n, e.moment[1]));
     }
     out
@@ -156,7 +156,7 @@ fn rolling_resistance_is_capped_and_ignores_twist() {
             e.moment[1],
             e.force[1].x,
             e.bodies.inertia[1],
-            e.dt,
+            e.dt(),
         )
     };
     let i_red = |i: f64| 0.5 * i;

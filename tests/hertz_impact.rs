@@ -52,10 +52,10 @@ fn impact(v0: f64, a: f64) -> (f64, f64, f64) {
         let xi = overlap(&e);
         max_xi = max_xi.max(xi);
         if prev <= 0.0 && xi > 0.0 {
-            start = Some((s as f64 + prev / (prev - xi)) * e.dt);
+            start = Some((s as f64 + prev / (prev - xi)) * e.dt());
         }
         if prev > 0.0 && xi <= 0.0 {
-            end = Some((s as f64 + prev / (prev - xi)) * e.dt);
+            end = Some((s as f64 + prev / (prev - xi)) * e.dt());
             break;
         }
         prev = xi;

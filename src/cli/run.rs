@@ -379,7 +379,7 @@ pub(super) fn compress(
             "{label}: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
             packing.len(),
             compression.engine.net.len(),
-            compression.engine.dt,
+            compression.engine.dt(),
             compression.v0
         );
     }

@@ -31,7 +31,7 @@ pub fn run(args: TimestepArgs) -> Result<()> {
     let c = crackle::experiment::prepare(&packing, &config)?;
     let e = &c.engine;
     let limits = channel_limits(&e.bodies, &e.net);
-    let dt = e.dt;
+    let dt = e.dt();
     let per_step = config.compression.strain_per_step;
     let r_min = packing.r_min_m;
     if args.json {

@@ -295,13 +295,14 @@ impl Compression {
         if b.weibull_shape > 0.0 {
             engine.set_threshold_factors(weibull_factors(beams, b.weibull_shape, config.seed));
         }
+        let dt = engine.dt();
         if let Some(cp) = engine.params.contacts.as_mut() {
-            cp.damping = c.contact_damping_dt * engine.dt;
+            cp.damping = c.contact_damping_dt * dt;
         }
         let height_m = z_hi - z_lo;
-        let v0 = c.strain_per_step * height_m / engine.dt;
+        let v0 = c.strain_per_step * height_m / dt;
         let wave_speed = (m.beam_youngs_modulus_pa / m.density_kg_m3).sqrt();
-        let ramp_steps = (c.ramp_transits * height_m / wave_speed / engine.dt).round() as u64;
+        let ramp_steps = (c.ramp_transits * height_m / wave_speed / dt).round() as u64;
         for (i, role) in roles.iter().enumerate() {
             if *role != Role::Free {
                 engine.bodies.fixed[i] = true;
@@ -350,12 +351,12 @@ impl Compression {
 
     /// Steps taken.
     pub fn step_count(&self) -> u64 {
-        self.engine.step
+        self.engine.steps()
     }
 
     /// The strain now, `ε = ΔH/H0`.
     pub fn strain(&self) -> f64 {
-        self.strain_at(self.engine.step as f64)
+        self.strain_at(self.engine.steps() as f64)
     }
 
     /// The strain after `step` steps (fractional steps interpolate): `ε̇Δt · n(n+1)/(2 n_r)`
@@ -409,7 +410,7 @@ impl Compression {
     /// Kinetic energy of the free grains, J.
     pub fn kinetic_energy(&self) -> f64 {
         let b = &self.engine.bodies;
-        let dt = self.engine.dt;
+        let dt = self.engine.dt();
         (0..b.len())
             .filter(|&i| self.roles[i] == Role::Free)
             .map(|i| {
@@ -422,8 +423,8 @@ impl Compression {
     /// The current row of the stress–strain curve.
     pub fn point(&self) -> StressPoint {
         StressPoint {
-            step: self.engine.step,
-            time_s: self.engine.step as f64 * self.engine.dt,
+            step: self.engine.steps(),
+            time_s: self.engine.steps() as f64 * self.engine.dt(),
             strain: self.strain(),
             stress_pa: self.stress,
             damage: self.damage(),
@@ -435,8 +436,8 @@ impl Compression {
 
     /// One time step; returns the beams that broke in it.
     pub fn step(&mut self) -> Vec<BeamBreak> {
-        let v = self.top_speed(self.engine.step + 1);
-        if self.engine.step <= self.ramp_steps {
+        let v = self.top_speed(self.engine.steps() + 1);
+        if self.engine.steps() <= self.ramp_steps {
             // The lateral velocity is the sliding layer's own (zero when clamped).
             let lateral = self.engine.velocity(self.top[0] as usize);
             for &i in &self.top {
@@ -460,12 +461,12 @@ impl Compression {
         }
         let force = self.top_force();
         self.stress = force / self.area_m2();
-        self.work_in += force * v * self.engine.dt;
+        self.work_in += force * v * self.engine.dt();
         if !self.stress.is_finite() && self.divergence.is_none() {
             self.divergence = Some(self.diagnose("the force on the top layer is not finite"));
         }
         if self.stress > self.peak.0 {
-            self.peak = (self.stress, self.engine.step);
+            self.peak = (self.stress, self.engine.steps());
         }
         breaks
     }
@@ -479,7 +480,7 @@ impl Compression {
             let f = self.engine.force[i as usize];
             (fx + f.x, fy + f.y)
         });
-        let dt = self.engine.dt;
+        let dt = self.engine.dt();
         let u = self.engine.velocity(self.top[0] as usize);
         let lateral = Vector3::new(u.x + fx / mass * dt, u.y + fy / mass * dt, -v);
         for &i in &self.top {
@@ -507,13 +508,13 @@ impl Compression {
             }
         };
         Divergence {
-            step: self.engine.step,
+            step: self.engine.steps(),
             particle,
             what,
             hint: format!(
                 "the time step ({:.3e} s) is probably too large for the stiffest beam or \
                  contact: lower compression.dt_fraction",
-                self.engine.dt
+                self.engine.dt()
             ),
         }
     }
@@ -630,7 +631,7 @@ impl Compression {
             if self.divergence.is_none() {
                 self.breaks.extend_from_slice(&new);
             }
-            let on_grid = self.engine.step.is_multiple_of(self.record_every);
+            let on_grid = self.engine.steps().is_multiple_of(self.record_every);
             if on_grid {
                 self.check_numerics();
             }
@@ -643,9 +644,9 @@ impl Compression {
                 self.curve.push(p);
                 observer.record(self, &p);
             }
-            if self.engine.step.is_multiple_of(report_every) {
+            if self.engine.steps().is_multiple_of(report_every) {
                 progress.set(
-                    self.engine.step.min(total),
+                    self.engine.steps().min(total),
                     &format!(
                         "ε = {:.5}, σ = {:.1} MPa (peak {:.1}), {} beams broken",
                         self.strain(),

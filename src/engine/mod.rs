@@ -175,10 +175,10 @@ pub struct Engine {
     pub net: BeamNetwork,
     /// Parameters.
     pub params: EngineParams,
-    /// Time step, s.
-    pub dt: f64,
+    /// Time step, s (private: changing it must rescale the Gear derivatives, [`Engine::set_dt`]).
+    dt: f64,
     /// Steps taken.
-    pub step: u64,
+    step: u64,
     /// External force on each grain (gravity, loads), N.
     pub external_force: Vec<Vector3<f64>>,
     /// Force each grain felt in the last step (beams + external), N.
@@ -556,6 +556,16 @@ impl Engine {
             .collect();
         engine.set_dt(dt);
         engine
+    }
+
+    /// The time step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Steps taken so far.
+    pub fn steps(&self) -> u64 {
+        self.step
     }
 
     /// Changes the time step, rescaling the Gear derivatives.

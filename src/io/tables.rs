@@ -47,7 +47,7 @@ pub fn breaks_csv(
     compression: &crate::compression::Compression,
 ) -> String {
     let net = &compression.engine.net;
-    let dt = compression.engine.dt;
+    let dt = compression.engine.dt();
     let breaks = &run.record.breaks;
     let mut burst_of = vec![0usize; breaks.len()];
     for b in &run.bursts {

@@ -159,7 +159,7 @@ impl Telemetry {
             tc_steps: config.bursts.tc_steps,
             params: stats_params(config, run.engine.net.len(), run.diameter_m),
             max_strain,
-            dt: run.engine.dt,
+            dt: run.engine.dt(),
             open: None,
             next_burst: 0,
             closed: Vec::new(),
@@ -180,7 +180,7 @@ impl Telemetry {
                 "start: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
                 b.len(),
                 run.engine.net.len(),
-                run.engine.dt,
+                run.engine.dt(),
                 run.v0
             )),
         )?;
@@ -192,7 +192,7 @@ impl Telemetry {
     fn set_time_at(&self, run: &Compression, step: u64) {
         self.rec.set_time_sequence("step", step as i64);
         self.rec
-            .set_duration_secs("time", step as f64 * run.engine.dt);
+            .set_duration_secs("time", step as f64 * run.engine.dt());
         self.rec.set_time_sequence(
             "microstrain",
             (run.strain_at(step as f64) * 1e6).round() as i64,
