@@ -177,18 +177,7 @@ pub fn make_staging(target: &Path, force: bool) -> Result<PathBuf> {
 
 /// The note of `dir` if it is a staging directory.
 pub fn staging_of(dir: &Path) -> Result<Option<Staging>> {
-    let path = dir.join(NOTE);
-    let text = match fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-        Err(e) => return Err(io_err(&path, format!("cannot read: {e}"))),
-    };
-    serde_json::from_str(&text)
-        .map(Some)
-        .map_err(|e| Error::Format {
-            path,
-            message: format!("not a staging note: {e}"),
-        })
+    crate::io::read_json_if_exists(&dir.join(NOTE), "a staging note")
 }
 
 /// Moves the finished run in `stage` into its target: the target's old run files are removed

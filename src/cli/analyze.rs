@@ -223,15 +223,7 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let config = run_config(&args)?;
     let started = Instant::now();
     let summary_path = args.dir.join("summary.json");
-    let text = std::fs::read_to_string(&summary_path).map_err(|e| crackle::Error::Io {
-        path: summary_path.clone(),
-        message: format!("cannot read: {e}"),
-    })?;
-    let mut summary: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| crackle::Error::Format {
-            path: summary_path.clone(),
-            message: format!("not valid JSON: {e}"),
-        })?;
+    let mut summary: serde_json::Value = crackle::io::read_json(&summary_path, "valid JSON")?;
     let number = |key: &str| -> Result<f64> {
         summary.get(key).and_then(|v| v.as_f64()).ok_or_else(|| {
             crackle::Error::Format {

@@ -90,15 +90,7 @@ pub(super) fn claim_ensemble_dir(out: &Path, first_seed: u64, config: &Config) -
     };
     let manifest_path = out.join("ensemble.json");
     if manifest_path.exists() {
-        let text = std::fs::read_to_string(&manifest_path).map_err(|e| crackle::Error::Io {
-            path: manifest_path.clone(),
-            message: format!("cannot read: {e}"),
-        })?;
-        let old: EnsembleFile =
-            serde_json::from_str(&text).map_err(|e| crackle::Error::Format {
-                path: manifest_path.clone(),
-                message: format!("not an ensemble manifest: {e}"),
-            })?;
+        let old: EnsembleFile = crackle::io::read_json(&manifest_path, "an ensemble manifest")?;
         // Compared as settings, not as text: a newer crackle that only adds parameters (with
         // their defaults) can resume an ensemble of an older one.
         let old_config = Config::resolve(

@@ -490,14 +490,11 @@ pub(super) fn compress(
 /// as far as that part went: set it to the whole curve's, `modulus_pa`.
 fn refresh_elastic_check(dir: &Path, modulus_pa: f64) -> Result<()> {
     let path = dir.join("elastic_check.json");
-    let Ok(text) = std::fs::read_to_string(&path) else {
+    let Some(mut check) =
+        crackle::io::read_json_if_exists::<serde_json::Value>(&path, "valid JSON")?
+    else {
         return Ok(());
     };
-    let mut check: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| crackle::Error::Format {
-            path: path.clone(),
-            message: format!("not valid JSON: {e}"),
-        })?;
     if let Some(implicit) = check.get("implicit_modulus_pa").and_then(|v| v.as_f64())
         && let Some(map) = check.as_object_mut()
     {

@@ -140,17 +140,10 @@ fn points(base: &Config, sets: &[(String, Vec<String>)]) -> Result<Vec<(Point, C
 
 /// Reads `DIR/sweep_points.json`.
 pub fn read_sweep(dir: &Path) -> Result<SweepFile> {
-    let path = dir.join(SWEEP_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| crackle::Error::Io {
-        path: path.clone(),
-        message: format!("cannot read: {e}"),
-    })?;
-    Ok(
-        serde_json::from_str(&text).map_err(|e| crackle::Error::Format {
-            path: path.clone(),
-            message: format!("not a sweep manifest: {e}"),
-        })?,
-    )
+    Ok(crackle::io::read_json(
+        &dir.join(SWEEP_FILE),
+        "a sweep manifest",
+    )?)
 }
 
 pub fn run(args: SweepArgs) -> Result<()> {

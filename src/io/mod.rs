@@ -25,6 +25,32 @@ pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
     }
 }
 
+/// Reads the JSON file `path` as a `T`; `what` names what it should be, for the error
+/// ("not {what}: …"). Every JSON file crackle reads back goes through here.
+pub fn read_json<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T> {
+    let text = fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
+    parse_json(path, &text, what)
+}
+
+/// [`read_json`], or `None` where `path` does not exist.
+pub fn read_json_if_exists<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &str,
+) -> Result<Option<T>> {
+    match fs::read_to_string(path) {
+        Ok(text) => parse_json(path, &text, what).map(Some),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(io_err(path, format!("cannot read: {e}"))),
+    }
+}
+
+fn parse_json<T: serde::de::DeserializeOwned>(path: &Path, text: &str, what: &str) -> Result<T> {
+    serde_json::from_str(text).map_err(|e| Error::Format {
+        path: path.to_path_buf(),
+        message: format!("not {what}: {e}"),
+    })
+}
+
 /// Creates `dir` (and its parents) if needed and checks that files can be written in it.
 pub fn prepare_out_dir(dir: &Path) -> Result<()> {
     fs::create_dir_all(dir).map_err(|e| io_err(dir, format!("cannot create directory: {e}")))?;

@@ -1,6 +1,5 @@
 //! `packing.csv` and `packing.json`: the sedimented sample, read back to the same bits.
 
-use std::fs;
 use std::path::Path;
 
 use nalgebra::Vector3;
@@ -62,11 +61,7 @@ pub fn write_packing(dir: &Path, packing: &Packing, meta: &PackingMeta) -> Resul
 /// Reads a packing back from `DIR/packing.csv` and the cylinder from `DIR/packing.json`.
 pub fn read_packing(dir: &Path) -> Result<Packing> {
     let json_path = dir.join("packing.json");
-    let text = fs::read_to_string(&json_path).map_err(|e| io_err(&json_path, e))?;
-    let meta: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Format {
-        path: json_path.clone(),
-        message: format!("not valid JSON: {e}"),
-    })?;
+    let meta: serde_json::Value = super::read_json(&json_path, "valid JSON")?;
     let num = |key: &str| -> Result<f64> {
         meta.get(key)
             .and_then(|v| v.as_f64())

@@ -367,14 +367,7 @@ pub fn read_fragment_masses(path: &Path) -> Result<Vec<crate::analysis::cracklin
 /// `bursts.csv` and `fragments.csv`).
 pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
     let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::Io {
-        path: path.clone(),
-        message: format!("cannot read: {e}"),
-    })?;
-    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| Error::Format {
-        path: path.clone(),
-        message: format!("not JSON: {e}"),
-    })?;
+    let v: serde_json::Value = super::read_json(&path, "valid JSON")?;
     let number = |key: &str| -> Result<f64> {
         match v.get(key) {
             Some(serde_json::Value::Null) => Ok(f64::NAN),
