@@ -181,24 +181,7 @@ impl ContactList {
     /// Rebuilds `offsets` and `incidence` from `pairs` for `n` grains.
     fn index(&mut self, n: usize) {
         let pairs = &self.pairs;
-        let mut count = vec![0usize; n + 1];
-        for &(a, b) in pairs {
-            count[a as usize + 1] += 1;
-            count[b as usize + 1] += 1;
-        }
-        for i in 0..n {
-            count[i + 1] += count[i];
-        }
-        let mut fill = count.clone();
-        let mut incidence = vec![(0u32, false); 2 * pairs.len()];
-        for (k, &(a, b)) in pairs.iter().enumerate() {
-            incidence[fill[a as usize]] = (k as u32, true);
-            fill[a as usize] += 1;
-            incidence[fill[b as usize]] = (k as u32, false);
-            fill[b as usize] += 1;
-        }
-        self.offsets = count;
-        self.incidence = incidence;
+        (self.offsets, self.incidence) = incidence_index(n, pairs.len(), |k| pairs[k]);
     }
 
     /// Rebuilds the list: unbonded pairs (as told by `bonded`) closer than `R_i + R_j + skin`.
@@ -367,6 +350,37 @@ impl Levels {
         }
         Levels { levels, class_of }
     }
+}
+
+/// The incidence index of `len` pairs of `n` grains (`pair(k)` the grains of pair `k`): for
+/// grain `i`, `incidence[offsets[i]..offsets[i + 1]]` lists its pairs in pair order, each with
+/// `true` where the grain is the pair's first. The one index of both the beams (the engine)
+/// and the contact candidates, so that each grain sums its loads in the same fixed order
+/// whatever the thread count.
+pub(crate) fn incidence_index(
+    n: usize,
+    len: usize,
+    pair: impl Fn(usize) -> (u32, u32),
+) -> (Vec<usize>, Vec<(u32, bool)>) {
+    let mut count = vec![0usize; n + 1];
+    for k in 0..len {
+        let (a, b) = pair(k);
+        count[a as usize + 1] += 1;
+        count[b as usize + 1] += 1;
+    }
+    for i in 0..n {
+        count[i + 1] += count[i];
+    }
+    let mut fill = count.clone();
+    let mut incidence = vec![(0u32, false); 2 * len];
+    for k in 0..len {
+        let (a, b) = pair(k);
+        for (end, first) in [(a, true), (b, false)] {
+            incidence[fill[end as usize]] = (k as u32, first);
+            fill[end as usize] += 1;
+        }
+    }
+    (count, incidence)
 }
 
 #[cfg(test)]

@@ -502,23 +502,8 @@ impl Engine {
         } else {
             1e-9
         };
-        let mut count = vec![0usize; n + 1];
-        for k in 0..net.len() {
-            count[net.a[k] as usize + 1] += 1;
-            count[net.b[k] as usize + 1] += 1;
-        }
-        for i in 0..n {
-            count[i + 1] += count[i];
-        }
-        let offsets = count.clone();
-        let mut fill = count;
-        let mut incidence = vec![(0u32, false); 2 * net.len()];
-        for k in 0..net.len() {
-            for (end, is_a) in [(net.a[k], true), (net.b[k], false)] {
-                incidence[fill[end as usize]] = (k as u32, is_a);
-                fill[end as usize] += 1;
-            }
-        }
+        let (offsets, incidence) =
+            crate::contacts::incidence_index(n, net.len(), |k| (net.a[k], net.b[k]));
         let beams = net.len();
         let mut engine = Engine {
             bodies,
