@@ -11,7 +11,11 @@
 //! - the forces are the gradient of the stored energy (central differences, to 1e-4 at a
 //!   deformation of 1e-4; the co-rotational element is consistent to first order);
 //! - breaking (paper Eq. 8): only elongated beams; stretching alone breaks a beam just past
-//!   `ε_th`, bending alone just past `Θ_th`.
+//!   `ε_th`, bending alone just past `Θ_th`;
+//! - the shear-flexible (Timoshenko) element, `Φ = 1`: the paper's own shear force (its
+//!   Eq. 6, `Q = 3EI(Θ_i + Θ_j)/l²`, i.e. `F = 6EIδ/L³` for the clamped–clamped offset) and
+//!   `M = 3EIδ/L²`, the stiffness matrix, the energy's gradient, and a clamped chain's tip
+//!   deflection `PL³/(3EI) + n P l0³ Φ/(12EI)` (bending plus shear, exact for end loads).
 
 use crackle::bonds::beam::{
     BeamFrames, BeamSection, BreakThresholds, BreakingScope, Dominant, break_criterion,
@@ -38,6 +42,11 @@ struct Setup {
 /// A beam between grains of radii R and 1.7 R, along an oblique axis, with the grains in
 /// arbitrary orientations at bonding.
 fn setup() -> Setup {
+    setup_with(0.0)
+}
+
+/// [`setup`] with the shear-flexibility parameter `phi`.
+fn setup_with(phi: f64) -> Setup {
     let ra = Vector3::new(1e-5, -2e-5, 3e-5);
     let axis = Vector3::new(0.3, -0.5, 0.8).normalize();
     let l0 = 2.7 * R;
@@ -45,7 +54,7 @@ fn setup() -> Setup {
     let qa = UnitQuaternion::from_scaled_axis(Vector3::new(0.4, 1.1, -0.3));
     let qb = UnitQuaternion::from_scaled_axis(Vector3::new(-0.9, 0.2, 0.5));
     Setup {
-        section: BeamSection::new(R, 1.7 * R, l0, 6e9, 0.2),
+        section: BeamSection::new(R, 1.7 * R, l0, 6e9, 0.2).with_shear_flexibility(phi),
         frames: BeamFrames::at_bonding(ra, rb, &qa, &qb),
         ra,
         rb,
@@ -95,7 +104,14 @@ fn torsion_channel() {
 
 #[test]
 fn clamped_clamped_transverse_offset() {
-    let s = setup();
+    // Euler–Bernoulli, then the paper's Eq. 6 (half the transverse stiffness).
+    for phi in [0.0, 1.0] {
+        transverse_offset(phi);
+    }
+}
+
+fn transverse_offset(phi: f64) {
+    let s = setup_with(phi);
     let axis = (s.rb - s.ra).normalize();
     let (y, _) = transverse(&axis);
     let l = s.section.l0;
@@ -104,8 +120,8 @@ fn clamped_clamped_transverse_offset() {
     let d = deformation(&s.section, &s.frames, s.ra, &s.qa, s.rb + y * delta, &s.qb);
     let load = elastic_load(&s.section, &d);
     let ei = s.section.youngs * s.section.inertia;
-    let f = 12.0 * ei * delta / l.powi(3);
-    let m = 6.0 * ei * delta / (l * l);
+    let f = 12.0 * ei * delta / l.powi(3) / (1.0 + phi);
+    let m = 6.0 * ei * delta / (l * l) / (1.0 + phi);
     // The force on b pulls it back; the moments turn both ends towards the new chord.
     assert!(
         close(-load.force_b.dot(&y), f, 1e-5),
@@ -178,7 +194,13 @@ fn momentum_is_conserved_for_any_deformation() {
 
 #[test]
 fn small_deformations_match_the_stiffness_matrix() {
-    let s = setup();
+    for phi in [0.0, 1.0] {
+        matches_the_stiffness_matrix(phi);
+    }
+}
+
+fn matches_the_stiffness_matrix(phi: f64) {
+    let s = setup_with(phi);
     let eps = 1e-6;
     let (ra, qa, rb, qb) = deformed(&s, eps);
     let d = deformation(&s.section, &s.frames, ra, &qa, rb, &qb);
@@ -215,7 +237,13 @@ fn small_deformations_match_the_stiffness_matrix() {
 
 #[test]
 fn forces_are_the_gradient_of_the_energy() {
-    let s = setup();
+    for phi in [0.0, 1.0] {
+        gradient_of_the_energy(phi);
+    }
+}
+
+fn gradient_of_the_energy(phi: f64) {
+    let s = setup_with(phi);
     let (ra, qa, rb, qb) = deformed(&s, EPS_GRAD);
     let energy = |ra: Vector3<f64>, rb: Vector3<f64>, qb: UnitQuaternion<f64>| {
         stored_energy(
@@ -378,9 +406,15 @@ fn weibull_threshold_factors_have_their_moments() {
 /// bending planes. A sign error in the shear–bending coupling fails this at once.
 #[test]
 fn cantilever_chain_tip_deflection_and_rotation() {
+    for phi in [0.0, 1.0] {
+        cantilever_chain(phi);
+    }
+}
+
+fn cantilever_chain(phi: f64) {
     let n = 10;
     let l0 = 2.0 * R;
-    let section = BeamSection::new(R, R, l0, 6e9, 0.2);
+    let section = BeamSection::new(R, R, l0, 6e9, 0.2).with_shear_flexibility(phi);
     let kf = common::clamped_chain_stiffness(&section, n);
     let free = kf.nrows();
     let ei = section.youngs * section.inertia;
@@ -396,7 +430,9 @@ fn cantilever_chain_tip_deflection_and_rotation() {
             .expect("clamped chain is not singular");
         let tip = u[free - 6 + load_dof];
         let rot = u[free - 6 + rot_dof];
-        let want_tip = p * length.powi(3) / (3.0 * ei);
+        // Bending, plus each element's shear deflection `P l0/(κGS) = P l0³ Φ/(12EI)`.
+        let want_tip =
+            p * length.powi(3) / (3.0 * ei) + n as f64 * p * l0.powi(3) * phi / (12.0 * ei);
         let want_rot = p * length * length / (2.0 * ei);
         assert!(close(tip, want_tip, 1e-9), "tip {tip} vs {want_tip}");
         assert!(

@@ -272,10 +272,23 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
 /// model.md §9's check (2 %, 5 %, 10 %).
 #[test]
 fn explicit_run_converges_to_the_implicit_solution() {
-    let text = "preset = \"small\"\n\
+    explicit_matches_implicit("");
+}
+
+/// The same with the shear-flexible element of the paper's Eq. 6 (`bonds.shear_flexibility =
+/// 1`): the dynamics and the implicit check's stiffness matrix are one element.
+#[test]
+fn shear_flexible_run_converges_to_the_implicit_solution() {
+    explicit_matches_implicit("[bonds]\nshear_flexibility = 1.0\n");
+}
+
+fn explicit_matches_implicit(extra: &str) {
+    let text = format!(
+        "preset = \"small\"\n\
         [sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
-        diameter_rmin = 40.0\nheight_rmin = 92.0\n";
-    let config = crackle::Config::resolve(Some(("tiny.toml", text)), &Default::default()).unwrap();
+        diameter_rmin = 40.0\nheight_rmin = 92.0\n{extra}"
+    );
+    let config = crackle::Config::resolve(Some(("tiny.toml", &text)), &Default::default()).unwrap();
     let (packing, _) = crackle::sample::sediment(&config, &mut crackle::progress::Silent);
     let mut c = crackle::experiment::prepare(&packing, &config).unwrap();
     let implicit = crackle::implicit::ImplicitCheck::new(&c, 0.5).unwrap();

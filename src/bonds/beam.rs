@@ -1,4 +1,4 @@
-//! The 3D Euler–Bernoulli beam element that cements two grains (paper §II.B, Eqs. 5–8;
+//! The 3D Euler–Bernoulli (optionally Timoshenko) beam element that cements two grains (paper §II.B, Eqs. 5–8;
 //! model.md §2–§3), co-rotational.
 //!
 //! Each beam end carries a frame fixed in its grain's body, aligned with the beam at bonding.
@@ -20,8 +20,19 @@
 //! the transverse end displacements vanish by construction; [`stiffness_matrix`] gives the
 //! same element linearised at the bonding configuration, for the implicit check.
 //!
+//! **Shear flexibility** (`bonds.shear_flexibility`, `Φ`, 0 by default). The paper's own beam
+//! (its Eq. 6) gives the shear force `Q = 3 E_b I (Θ_i + Θ_j)/l²`, half the `6EI/l²` of the
+//! Euler–Bernoulli element above. The consistent element with that shear force is the
+//! Timoshenko beam with `Φ = 12 EI/(κ G S l²) = 1`, whose bending block in the co-rotated
+//! frame is `(EI/l0)/(1+Φ) [[4+Φ, 2−Φ], [2−Φ, 4+Φ]]` (shear `6EI/((1+Φ)L²)`, transverse
+//! stiffness `12EI/((1+Φ)L³)`); a beam as thick as crackle's (radius `R/√2` over a length `2R`
+//! for touching equal grains, `ν_b = 0.2`, `κ = 0.886`) has `Φ ≈ 1.02`. With `Φ = 0` every
+//! coefficient below is exactly the Euler–Bernoulli one (same bits): `m_a = −(EI/l0)(c₁θ_a +
+//! c₂θ_b)`, `c₁ = (4+Φ)/(1+Φ)`, `c₂ = (2−Φ)/(1+Φ)`.
+//!
 //! The stored energy `½ uᵀ K u` of the co-rotated deformation is
-//! `½ k Δl² + (EI/l0)(2|θ_a|² + 2 θ_a·θ_b + 2|θ_b|²) + ½ (GJ/l0) φ²`.
+//! `½ k Δl² + (EI/l0)(½c₁|θ_a|² + c₂ θ_a·θ_b + ½c₁|θ_b|²) + ½ (GJ/l0) φ²`
+//! (`2|θ_a|² + 2 θ_a·θ_b + 2|θ_b|²` for `Φ = 0`).
 //!
 //! Breaking (paper Eq. 8): `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th > 1`, `ε = Δl/l0`, applied by
 //! the [`BreakingScope`] of the run: to elongated beams only, with the stretch term in tension
@@ -45,6 +56,9 @@ pub struct BeamSection {
     pub youngs: f64,
     /// Shear modulus `G_b = E_b / (2(1+ν_b))`, Pa.
     pub shear: f64,
+    /// Shear-flexibility parameter `Φ` of the Timoshenko element, dimensionless; 0 is the
+    /// Euler–Bernoulli element (module docs).
+    pub shear_flexibility: f64,
 }
 
 impl BeamSection {
@@ -61,7 +75,22 @@ impl BeamSection {
             polar: 2.0 * inertia,
             youngs,
             shear: youngs / (2.0 * (1.0 + poisson)),
+            shear_flexibility: 0.0,
         }
+    }
+
+    /// This section with the shear-flexibility parameter `Φ` (module docs).
+    pub fn with_shear_flexibility(self, phi: f64) -> Self {
+        BeamSection {
+            shear_flexibility: phi,
+            ..self
+        }
+    }
+
+    /// The bending block's coefficients `(c₁, c₂) = ((4+Φ)/(1+Φ), (2−Φ)/(1+Φ))` of `EI/l0`:
+    /// exactly `(4, 2)` for the Euler–Bernoulli element.
+    pub fn bending_coefficients(&self) -> BendCoefficients {
+        BendCoefficients::for_flexibility(self.shear_flexibility)
     }
 
     /// Axial stiffness `k = E_b S / l0`, N/m.
@@ -77,6 +106,26 @@ impl BeamSection {
     /// Torsional stiffness `G_b J / l0`, N·m.
     pub fn torsion_stiffness(&self) -> f64 {
         self.shear * self.polar / self.l0
+    }
+}
+
+/// The coefficients `(c₁, c₂)` of `EI/l0` in the co-rotated bending moments,
+/// `m_a = −(EI/l0)(c₁θ_a + c₂θ_b)`, `m_b = −(EI/l0)(c₂θ_a + c₁θ_b)` (module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BendCoefficients {
+    /// `c₁ = (4+Φ)/(1+Φ)`, on the end's own rotation.
+    pub near: f64,
+    /// `c₂ = (2−Φ)/(1+Φ)`, on the other end's.
+    pub far: f64,
+}
+
+impl BendCoefficients {
+    /// The coefficients for the shear-flexibility parameter `phi` (`Φ ≥ 0`).
+    pub fn for_flexibility(phi: f64) -> Self {
+        BendCoefficients {
+            near: (4.0 + phi) / (1.0 + phi),
+            far: (2.0 - phi) / (1.0 + phi),
+        }
     }
 }
 
@@ -323,8 +372,9 @@ pub fn deformation_rotated(
 /// The elastic forces and moments of the deformed beam on its grains.
 pub fn elastic_load(section: &BeamSection, d: &Deformation) -> BeamLoad {
     let eil = section.bending_stiffness();
-    let bend_a = -(4.0 * d.theta_a + 2.0 * d.theta_b) * eil;
-    let bend_b = -(2.0 * d.theta_a + 4.0 * d.theta_b) * eil;
+    let BendCoefficients { near, far } = section.bending_coefficients();
+    let bend_a = -(near * d.theta_a + far * d.theta_b) * eil;
+    let bend_b = -(far * d.theta_a + near * d.theta_b) * eil;
     // Shear from the torque balance of the bending moments about the current chord.
     let shear_b = d.axis.cross(&(bend_a + bend_b)) / d.length;
     let axial_b = -d.axis * (section.axial_stiffness() * d.elongation);
@@ -341,9 +391,11 @@ pub fn elastic_load(section: &BeamSection, d: &Deformation) -> BeamLoad {
 pub fn stored_energy(section: &BeamSection, d: &Deformation) -> f64 {
     let ta = d.theta_a;
     let tb = d.theta_b;
+    let BendCoefficients { near, far } = section.bending_coefficients();
+    let half_near = 0.5 * near;
     0.5 * section.axial_stiffness() * d.elongation * d.elongation
         + section.bending_stiffness()
-            * (2.0 * ta.norm_squared() + 2.0 * ta.dot(&tb) + 2.0 * tb.norm_squared())
+            * (half_near * ta.norm_squared() + far * ta.dot(&tb) + half_near * tb.norm_squared())
         + 0.5 * section.torsion_stiffness() * d.twist * d.twist
 }
 
@@ -368,11 +420,13 @@ pub fn stiffness_matrix(section: &BeamSection, axis: &Vector3<f64>) -> SMatrix<f
     let ea = section.youngs * section.area / l;
     let ei = section.youngs * section.inertia;
     let gj = section.shear * section.polar / l;
+    let flex = 1.0 + section.shear_flexibility;
+    let BendCoefficients { near, far } = section.bending_coefficients();
     let (b12, b6, b4, b2) = (
-        12.0 * ei / l.powi(3),
-        6.0 * ei / (l * l),
-        4.0 * ei / l,
-        2.0 * ei / l,
+        12.0 * ei / l.powi(3) / flex,
+        6.0 * ei / (l * l) / flex,
+        near * ei / l,
+        far * ei / l,
     );
     // Local frame: x along the beam, y and z transverse.
     let mut k = SMatrix::<f64, 12, 12>::zeros();
@@ -462,6 +516,47 @@ impl BeamKernel {
     }
 }
 
+/// Every beam's [`BeamKernel`] and the bending coefficients they share, or no kernels (the
+/// general element is used) when a beam has none or the beams' `Φ` differ.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Kernels {
+    /// One kernel per beam, or empty.
+    pub beams: Vec<BeamKernel>,
+    /// The bending coefficients of every beam.
+    pub bend: BendCoefficients,
+}
+
+impl Default for Kernels {
+    fn default() -> Self {
+        Kernels {
+            beams: Vec::new(),
+            bend: BendCoefficients::for_flexibility(0.0),
+        }
+    }
+}
+
+impl Kernels {
+    /// The kernels of the beams with these sections and frames.
+    pub fn new(sections: &[BeamSection], frames: &[BeamFrames]) -> Self {
+        let Some(first) = sections.first() else {
+            return Kernels::default();
+        };
+        let phi = first.shear_flexibility;
+        if sections.iter().any(|s| s.shear_flexibility != phi) {
+            return Kernels::default();
+        }
+        Kernels {
+            beams: sections
+                .iter()
+                .zip(frames)
+                .map(|(s, f)| BeamKernel::new(s, f))
+                .collect::<Option<Vec<_>>>()
+                .unwrap_or_default(),
+            bend: first.bending_coefficients(),
+        }
+    }
+}
+
 /// [`deformation_rotated`] for a beam described by its [`BeamKernel`].
 #[inline(always)]
 pub fn deformation_fast(
@@ -493,11 +588,13 @@ pub fn deformation_fast(
     }
 }
 
-/// [`elastic_load`] with the kernel's stiffnesses.
+/// [`elastic_load`] with the kernel's stiffnesses and the network's bending coefficients
+/// (the same for every beam: `bonds.shear_flexibility` is one value per run).
 #[inline(always)]
-pub fn elastic_load_fast(kernel: &BeamKernel, d: &Deformation) -> BeamLoad {
-    let bend_a = -(4.0 * d.theta_a + 2.0 * d.theta_b) * kernel.k_bend;
-    let bend_b = -(2.0 * d.theta_a + 4.0 * d.theta_b) * kernel.k_bend;
+pub fn elastic_load_fast(kernel: &BeamKernel, bend: BendCoefficients, d: &Deformation) -> BeamLoad {
+    let BendCoefficients { near, far } = bend;
+    let bend_a = -(near * d.theta_a + far * d.theta_b) * kernel.k_bend;
+    let bend_b = -(far * d.theta_a + near * d.theta_b) * kernel.k_bend;
     let shear_b = d.axis.cross(&(bend_a + bend_b)) / d.length;
     let axial_b = -d.axis * (kernel.k_axial * d.elongation);
     let torsion = d.axis * (kernel.k_twist * d.twist);
@@ -534,11 +631,29 @@ mod tests {
 
     #[test]
     fn the_fast_kernel_matches_the_general_element() {
+        // The Euler–Bernoulli element and the paper's shear-flexible one.
+        for phi in [0.0, 1.0] {
+            fast_kernel_matches_general_element(phi);
+        }
+    }
+
+    #[test]
+    fn euler_bernoulli_coefficients_are_exact() {
+        // Φ = 0 must give the Euler–Bernoulli element to the bit (the default's results).
+        let eb = BendCoefficients::for_flexibility(0.0);
+        assert_eq!((eb.near, eb.far), (4.0, 2.0));
+        // The paper's Eq. 6: shear 3EI(θ_a+θ_b)/l², i.e. c₁ + c₂ = 3.
+        let paper = BendCoefficients::for_flexibility(1.0);
+        assert_eq!((paper.near, paper.far), (2.5, 0.5));
+    }
+
+    fn fast_kernel_matches_general_element(phi: f64) {
         // Grains bonded in the reference orientation, then moved and turned by finite amounts.
         let r_a = Vector3::new(0.1, -0.2, 0.3);
         let r_b = Vector3::new(1.0, 0.4, -0.1);
         let identity = UnitQuaternion::identity();
-        let section = BeamSection::new(0.4, 0.6, (r_b - r_a).norm(), 6e9, 0.2);
+        let section =
+            BeamSection::new(0.4, 0.6, (r_b - r_a).norm(), 6e9, 0.2).with_shear_flexibility(phi);
         let frames = BeamFrames::at_bonding(r_a, r_b, &identity, &identity);
         let kernel = BeamKernel::new(&section, &frames).unwrap();
         let q_a = UnitQuaternion::from_scaled_axis(Vector3::new(0.02, -0.01, 0.03));
@@ -564,7 +679,7 @@ mod tests {
             assert!(close(fast.theta_b[k], slow.theta_b[k]));
         }
         let (lf, ls) = (
-            elastic_load_fast(&kernel, &fast),
+            elastic_load_fast(&kernel, section.bending_coefficients(), &fast),
             elastic_load(&section, &slow),
         );
         for (f, s) in [

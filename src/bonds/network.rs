@@ -77,13 +77,23 @@ impl BeamNetwork {
                 bonds.max_length_ratio,
             );
         }
-        Ok(Self::from_edges(
+        let mut net = Self::from_edges(
             &packing.positions,
             &packing.radii,
             &edges,
             material.beam_youngs_modulus_pa,
             material.beam_poisson,
-        ))
+        );
+        net.set_shear_flexibility(bonds.shear_flexibility);
+        Ok(net)
+    }
+
+    /// Gives every beam the shear-flexibility parameter `Φ` (`bonds.shear_flexibility`;
+    /// 0 is the Euler–Bernoulli element, [`crate::bonds::beam`]).
+    pub fn set_shear_flexibility(&mut self, phi: f64) {
+        for s in &mut self.section {
+            *s = s.with_shear_flexibility(phi);
+        }
     }
 
     /// Bonds the given pairs `(i, j)`, `i < j` (for tests and hand-made networks).

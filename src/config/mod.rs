@@ -276,6 +276,14 @@ pub struct BondsConfig {
     /// 0 (the default) gives every beam the same thresholds: the paper has only structural
     /// disorder. Dimensionless, 0 or [0.5, 100].
     pub weibull_shape: f64,
+    /// Shear-flexibility parameter `Φ` of the beam element, dimensionless, [0, 4]. 0 (the
+    /// default) is the Euler–Bernoulli element of model.md §3 (transverse stiffness
+    /// `12EI/l³`); `Φ > 0` the Timoshenko element, whose transverse stiffness is
+    /// `12EI/((1+Φ)l³)`. 1 gives the paper's own shear force (its Eq. 6, `Q = 3E_bI(Θ_i +
+    /// Θ_j)/l²`, half the Euler–Bernoulli `6EI/l²`), and is the Timoshenko value of a
+    /// beam of the paper's cross-section between touching equal grains (`Φ = 12EI/(κGSl²)`
+    /// ≈ 1.02 with `ν_b = 0.2`). The time step keeps the Euler–Bernoulli stiffnesses (a bound).
+    pub shear_flexibility: f64,
 }
 
 impl Default for BondsConfig {
@@ -286,6 +294,7 @@ impl Default for BondsConfig {
             strain_threshold: 0.003,
             bending_threshold_deg: 2.0,
             weibull_shape: 0.0,
+            shear_flexibility: 0.0,
         }
     }
 }

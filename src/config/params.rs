@@ -227,6 +227,10 @@ pub const PARAMS: &[Param] = &[
         )
     },
     Param {
+        note: "0 = Euler–Bernoulli",
+        ..p("bonds.shear_flexibility", "–", r(Closed(0.0), Closed(4.0)))
+    },
+    Param {
         note: "and ≥ max_strain / 1e9 (at most 10⁹ steps)",
         ..p(
             "compression.strain_per_step",

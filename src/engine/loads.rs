@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::wide::wide_fn;
 use super::{Bodies, EngineParams, GRAIN_CHUNK, grains};
 use crate::bonds::beam::{
-    BeamKernel, BeamLoad, Dominant, break_criterion, break_criterion_fast, deformation_fast,
+    BeamLoad, Dominant, Kernels, break_criterion, break_criterion_fast, deformation_fast,
     deformation_rotated, elastic_load, elastic_load_fast,
 };
 use crate::bonds::network::BeamNetwork;
@@ -107,7 +107,7 @@ struct BeamInputs<'a> {
     params: &'a EngineParams,
     dashpot: &'a [[f64; 2]],
     threshold_factors: &'a [[f64; 2]],
-    kernels: &'a [BeamKernel],
+    kernels: &'a Kernels,
     pos: &'a [Vector3<f64>],
     rot: &'a [Matrix3<f64>],
     vel: &'a [Vector3<f64>],
@@ -137,7 +137,8 @@ wide_fn! {
         } = *inp;
         let damped = dashpot.len() == net.len();
         let disorder = threshold_factors.len() == net.len();
-        let fast = kernels.len() == net.len();
+        let fast = kernels.beams.len() == net.len();
+        let bend = kernels.bend;
         // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
         // so that the loop checks only the two grain indices of each beam.
         let n = loads.len();
@@ -147,7 +148,11 @@ wide_fn! {
             &net.b[beams.clone()],
             &net.intact[beams.clone()],
         );
-        let kernels = if fast { &kernels[beams.clone()] } else { &[] };
+        let kernels = if fast {
+            &kernels.beams[beams.clone()]
+        } else {
+            &[]
+        };
         let dashpot = if damped { &dashpot[beams.clone()] } else { &[] };
         let factors = if disorder {
             &threshold_factors[beams]
@@ -191,7 +196,7 @@ wide_fn! {
                     .breaking
                     .then(|| break_criterion_fast(kernel, &d, thresholds))
                     .flatten();
-                (d, elastic_load_fast(kernel, &d), criterion)
+                (d, elastic_load_fast(kernel, bend, &d), criterion)
             } else {
                 let s = &net.section[k];
                 let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
@@ -236,7 +241,7 @@ pub(super) fn beam_loads(
     params: &EngineParams,
     dashpot: &[[f64; 2]],
     threshold_factors: &[[f64; 2]],
-    kernels: &[BeamKernel],
+    kernels: &Kernels,
     pos: &[Vector3<f64>],
     q: &[UnitQuaternion<f64>],
     vel: &[Vector3<f64>],

@@ -31,7 +31,7 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::bonds::beam::{BeamKernel, BreakThresholds, Dominant, deformation, stored_energy};
+use crate::bonds::beam::{BreakThresholds, Dominant, Kernels, deformation, stored_energy};
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{
     ContactList, ContactParams, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness,
@@ -194,8 +194,8 @@ pub struct Engine {
     threshold_factors: Vec<[f64; 2]>,
     /// Scratch: each grain's rotation matrix.
     rot: Vec<Matrix3<f64>>,
-    /// The beams' kernels, if every beam has one (else empty: the general element is used).
-    kernels: Vec<BeamKernel>,
+    /// The beams' kernels, if every beam has one (else none: the general element is used).
+    kernels: Kernels,
     /// Per-grain buffers of the Gear step, kept between steps.
     scratch: GearScratch,
     /// Rebuilds of the contact candidate list so far.
@@ -519,7 +519,7 @@ impl Engine {
             dashpot_key: (0.0, 0.0, f64::NAN),
             threshold_factors: Vec::new(),
             rot: Vec::new(),
-            kernels: Vec::new(),
+            kernels: Kernels::default(),
             scratch: GearScratch::default(),
             contact_rebuilds: 0,
             contact_history_scratch: Vec::new(),
@@ -531,10 +531,7 @@ impl Engine {
             contact_moment: Vec::new(),
             bonded: HashSet::new(),
         };
-        engine.kernels = (0..engine.net.len())
-            .map(|k| BeamKernel::new(&engine.net.section[k], &engine.net.frames[k]))
-            .collect::<Option<Vec<_>>>()
-            .unwrap_or_default();
+        engine.kernels = Kernels::new(&engine.net.section, &engine.net.frames);
         engine.bonded = (0..engine.net.len())
             .filter(|&k| engine.net.intact[k])
             .map(|k| (engine.net.a[k], engine.net.b[k]))
