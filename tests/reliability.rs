@@ -198,6 +198,32 @@ fn a_killed_run_keeps_its_elastic_check() {
     );
 }
 
+/// The same fraction of the network's bound (`compression.dt_rule = "network"`, the
+/// Gershgorin bound on the assembled beams' highest frequency) is a stable step on the same
+/// sample: the run fails the sample and ends by its stop rule, not by divergence.
+#[test]
+fn the_network_step_rule_is_stable_at_the_largest_fraction() {
+    let dir = common::temp_dir("reliability-dt-network");
+    let cfg = config_file(
+        &dir,
+        &TINY.replace(
+            "checkpoint_every = 500",
+            "dt_fraction = 0.5\ndt_rule = \"network\"",
+        ),
+    );
+    let out = dir.join("out");
+    let end = run_command(&cfg, &out).output().unwrap();
+    assert!(
+        end.status.success(),
+        "{}",
+        String::from_utf8_lossy(&end.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_ne!(summary["stop_reason"], "diverged");
+    assert!(summary["broken_beams"].as_u64().unwrap() > 0, "{summary}");
+}
+
 #[test]
 fn absurd_time_step_ends_in_the_diagnostic() {
     let dir = common::temp_dir("reliability-dt");

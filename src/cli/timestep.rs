@@ -4,7 +4,7 @@
 
 use anyhow::Result;
 use clap::Args;
-use crackle::engine::timestep::channel_limits;
+use crackle::engine::timestep::{channel_limits, gershgorin_frequency, max_frequency};
 use crackle::progress::Silent;
 use crackle::sample::sediment;
 
@@ -31,6 +31,11 @@ pub fn run(args: TimestepArgs) -> Result<()> {
     let c = crackle::experiment::prepare(&packing, &config)?;
     let e = &c.engine;
     let limits = channel_limits(&e.bodies, &e.net);
+    // The per-beam limit the step is set from, and the bound on the assembled network's.
+    let (omega_beam, omega_net) = (
+        max_frequency(&e.bodies, &e.net),
+        gershgorin_frequency(&e.bodies, &e.net),
+    );
     let dt = e.dt();
     let per_step = config.compression.strain_per_step;
     let r_min = packing.r_min_m;
@@ -42,17 +47,25 @@ pub fn run(args: TimestepArgs) -> Result<()> {
                 "particles": packing.len(),
                 "beams": e.net.len(),
                 "dt_fraction": config.compression.dt_fraction,
+                "dt_rule": config.compression.dt_rule,
                 "dt_s": dt,
                 "strain_per_step": per_step,
                 "steps_per_unit_strain": 1.0 / per_step,
                 "strain_rate_per_s": per_step / dt,
                 "channels": limits,
+                "omega_max_beam": omega_beam,
+                "omega_bound_network": omega_net,
+                "network_over_beam": omega_net / omega_beam,
             }))?
         );
         return Ok(());
     }
+    let rule = match config.compression.dt_rule {
+        crackle::engine::DtRule::Beam => "2/ω_max (the fastest beam)",
+        crackle::engine::DtRule::Network => "2/ω_net (the network's bound)",
+    };
     println!(
-        "timestep ({}): {} grains, {} beams; dt = {:.4e} s = {} × 2/ω_max",
+        "timestep ({}): {} grains, {} beams; dt = {:.4e} s = {} × {rule}",
         config.preset.name(),
         packing.len(),
         e.net.len(),
@@ -72,6 +85,12 @@ pub fn run(args: TimestepArgs) -> Result<()> {
             l.beams_within_half
         );
     }
+    println!(
+        "network: ω ≤ {omega_net:.4e} rad/s (Gershgorin bound on the assembled beams), {:.3} × the \
+         per-beam ω_max; the step is ω_net Δt = {:.3} by it",
+        omega_net / omega_beam,
+        omega_net * dt
+    );
     println!(
         "loading: ε̇Δt = {per_step:e}, {:.3e} steps per unit strain, ε̇ = {:.4e} /s",
         1.0 / per_step,

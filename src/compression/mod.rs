@@ -278,6 +278,7 @@ impl Compression {
         let b = &config.bonds;
         let params = EngineParams {
             dt_fraction: c.dt_fraction,
+            dt_rule: c.dt_rule,
             beam_damping_ratio: c.beam_damping_ratio,
             beam_damping_rotation: c.beam_damping_rotation,
             beam_viscosity_dt: c.beam_viscosity_dt,

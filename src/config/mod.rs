@@ -316,6 +316,12 @@ pub struct CompressionConfig {
     /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
     /// channel over its lightest grain. Dimensionless, default 0.1.
     pub dt_fraction: f64,
+    /// What `dt_fraction` is a fraction of: `beam` (the default), `2/ω_max` of the fastest
+    /// single beam against a fixed other end; or `network`, `2/ω_net` with `ω_net` the
+    /// Gershgorin bound on the highest frequency of the assembled bonded network, which sees
+    /// a grain held by many beams at once (`crackle timestep` prints both; docs/performance.md,
+    /// "A step rule for the whole network").
+    pub dt_rule: crate::engine::DtRule,
     /// The top layer speeds up linearly from rest to `v0` over this many times the time an
     /// elastic wave of speed `√(E_b/ρ)` needs to cross the sample's height, instead of
     /// starting at `v0` with a shock. Dimensionless, default 1; 0 for a sudden start.
@@ -413,6 +419,7 @@ impl Default for CompressionConfig {
             strain_per_step: 4.5e-8,
             layer_thickness_rmax: 2.0,
             dt_fraction: crate::engine::DEFAULT_DT_FRACTION,
+            dt_rule: crate::engine::DtRule::Beam,
             ramp_transits: 1.0,
             beam_damping_ratio: 0.05,
             beam_damping_rotation: true,

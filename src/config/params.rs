@@ -247,6 +247,7 @@ pub const PARAMS: &[Param] = &[
         )
     },
     p("compression.dt_fraction", "–", r(Open(0.0), Closed(0.5))),
+    p("compression.dt_rule", "–", Choice(&["beam", "network"])),
     p(
         "compression.ramp_transits",
         "–",

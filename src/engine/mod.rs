@@ -117,12 +117,26 @@ pub enum Integrator {
 /// the time step", says what it buys).
 pub const DEFAULT_DT_FRACTION: f64 = 0.1;
 
+/// What the time step is a fraction of (`compression.dt_rule`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DtRule {
+    /// `2/ω_max` with `ω_max` the fastest single beam against a fixed other end
+    /// ([`timestep::max_frequency`]): the default.
+    Beam,
+    /// `2/ω_net` with `ω_net` a bound on the highest frequency of the assembled network
+    /// ([`timestep::gershgorin_frequency`]), which sees a grain held by many beams at once.
+    Network,
+}
+
 /// Parameters of the bonded dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineParams {
     /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
     /// channel over its lightest grain. Default 0.1.
     pub dt_fraction: f64,
+    /// What `dt_fraction` is a fraction of. Default [`DtRule::Beam`].
+    pub dt_rule: DtRule,
     /// Damping ratio of the beam dashpots (axial and relative rotation). Default 0.
     pub beam_damping_ratio: f64,
     /// Whether the beam dashpots act on the relative rotation of the ends too (else on the
@@ -153,6 +167,7 @@ impl Default for EngineParams {
     fn default() -> Self {
         EngineParams {
             dt_fraction: DEFAULT_DT_FRACTION,
+            dt_rule: DtRule::Beam,
             beam_damping_ratio: 0.0,
             beam_damping_rotation: true,
             beam_viscosity_dt: 0.0,
@@ -496,7 +511,10 @@ impl Engine {
     /// An engine for `bodies` bonded by `net`.
     pub fn new(bodies: Bodies, net: BeamNetwork, params: EngineParams) -> Self {
         let n = bodies.len();
-        let omega = timestep::max_frequency(&bodies, &net);
+        let omega = match params.dt_rule {
+            DtRule::Beam => timestep::max_frequency(&bodies, &net),
+            DtRule::Network => timestep::gershgorin_frequency(&bodies, &net),
+        };
         let dt = if omega > 0.0 {
             params.dt_fraction * 2.0 / omega
         } else {

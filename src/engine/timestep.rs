@@ -10,6 +10,7 @@
 //! the report says which channel and which grain size set it.
 
 use super::Bodies;
+use crate::bonds::beam::stiffness_matrix;
 use crate::bonds::network::BeamNetwork;
 
 /// The squared frequencies' numerators of beam `k` and the lighter grain's mass and moment of
@@ -35,7 +36,7 @@ fn stiffnesses(bodies: &Bodies, net: &BeamNetwork, k: usize) -> ([f64; 4], f64, 
 }
 
 /// The highest frequency the engine's step must resolve, rad/s.
-pub(super) fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
+pub fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
     (0..net.len())
         .map(|k| {
             let ([axial, shear, bending, torsion], m, i) = stiffnesses(bodies, net, k);
@@ -44,6 +45,45 @@ pub(super) fn max_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
             translation.max(rotation).sqrt()
         })
         .fold(0.0, f64::max)
+}
+
+/// A bound on the highest frequency of the whole bonded network, rad/s: Gershgorin's circle
+/// theorem on the mass-normalised stiffness `M^{-1/2} K M^{-1/2}` (`K` the assembled linear
+/// stiffness of the intact beams, [`stiffness_matrix`], `M` each grain's mass and moment of
+/// inertia), `ω_max² ≤ max_row Σ_col |K_rc| / √(M_r M_c)`, the absolute values taken beam by
+/// beam (a looser bound, still a bound). Unlike [`max_frequency`], which takes each beam alone
+/// against a fixed other end, it sees a grain held by many beams at once; it is an upper bound
+/// on the true `ω_max` of the network, so a step that is stable for a single oscillator of
+/// this frequency is stable for the network's linear modes.
+pub fn gershgorin_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
+    let n = bodies.len();
+    let mut rows = vec![[0.0f64; 6]; n];
+    for k in 0..net.len() {
+        if !net.intact[k] {
+            continue;
+        }
+        let (a, b) = (net.a[k] as usize, net.b[k] as usize);
+        let axis = (bodies.pos[b] - bodies.pos[a]).normalize();
+        let ke = stiffness_matrix(&net.section[k], &axis);
+        let root = |g: usize, dof: usize| {
+            if dof < 3 {
+                bodies.mass[g].sqrt()
+            } else {
+                bodies.inertia[g].sqrt()
+            }
+        };
+        let scale: [f64; 12] = std::array::from_fn(|r| root(if r < 6 { a } else { b }, r % 6));
+        for r in 0..12 {
+            let sum: f64 = (0..12).map(|c| ke[(r, c)].abs() / scale[c]).sum::<f64>() / scale[r];
+            rows[if r < 6 { a } else { b }][r % 6] += sum;
+        }
+    }
+    // Over every grain, the clamped layers' too (a bound either way, and the same before and
+    // after the layers are fixed).
+    rows.iter()
+        .flat_map(|r| r.iter().copied())
+        .fold(0.0, f64::max)
+        .sqrt()
 }
 
 /// Rotational inertia scaling (`compression.rotational_inertia_scaling`): raises the moment
@@ -143,4 +183,78 @@ pub fn channel_limits(bodies: &Bodies, net: &BeamNetwork) -> Vec<ChannelLimit> {
             }
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, Vector3};
+
+    /// A cluster of 27 grains of radii over 1–2.2 units on a jittered cubic lattice, bonded
+    /// between every pair closer than 1.9 lattice spacings (face and edge neighbours: up to 18
+    /// beams a grain), and the true highest frequency of its free linear modes, from the
+    /// eigenvalues of `M^{-1/2} K M^{-1/2}` with `K` assembled from the same element matrices.
+    fn cluster() -> (Bodies, BeamNetwork, f64) {
+        let r = 1e-5;
+        let spacing = 3.0 * r;
+        let mut pos = Vec::new();
+        let mut radius = Vec::new();
+        for (n, (i, j, k)) in (0..27).map(|n| (n % 3, (n / 3) % 3, n / 9)).enumerate() {
+            // Fixed pseudo-random jitter and sizes (a hash of the index): reproducible.
+            let h = |s: usize| ((n * 2654435761 + s * 40503) % 1000) as f64 / 1000.0;
+            pos.push(Vector3::new(
+                (i as f64 + 0.1 * h(1)) * spacing,
+                (j as f64 + 0.1 * h(2)) * spacing,
+                (k as f64 + 0.1 * h(3)) * spacing,
+            ));
+            radius.push(r * (1.0 + 1.2 * h(4)));
+        }
+        let mut edges = Vec::new();
+        for a in 0..27u32 {
+            for b in a + 1..27 {
+                if (pos[a as usize] - pos[b as usize]).norm() < 1.9 * spacing {
+                    edges.push((a, b));
+                }
+            }
+        }
+        let bodies = Bodies::at_rest(&pos, &radius, 3000.0);
+        let net = BeamNetwork::from_edges(&pos, &radius, &edges, 6e9, 0.2);
+        let n = 6 * pos.len();
+        let mut k = DMatrix::<f64>::zeros(n, n);
+        for e in 0..net.len() {
+            let (a, b) = (net.a[e] as usize, net.b[e] as usize);
+            let ke = stiffness_matrix(&net.section[e], &(pos[b] - pos[a]).normalize());
+            let dof = |r: usize| if r < 6 { 6 * a + r } else { 6 * b + r - 6 };
+            for r in 0..12 {
+                for c in 0..12 {
+                    k[(dof(r), dof(c))] += ke[(r, c)];
+                }
+            }
+        }
+        let root = |d: usize| {
+            let g = d / 6;
+            if d % 6 < 3 {
+                bodies.mass[g].sqrt()
+            } else {
+                bodies.inertia[g].sqrt()
+            }
+        };
+        let d = DMatrix::from_fn(n, n, |r, c| k[(r, c)] / (root(r) * root(c)));
+        let top = d.symmetric_eigenvalues().max();
+        (bodies, net, top.sqrt())
+    }
+
+    #[test]
+    fn the_network_bound_is_above_the_true_highest_frequency() {
+        let (bodies, net, omega_true) = cluster();
+        let bound = gershgorin_frequency(&bodies, &net);
+        let beam = max_frequency(&bodies, &net);
+        // A bound, by Gershgorin's theorem: never below the truth.
+        assert!(bound >= omega_true, "{bound} < {omega_true}");
+        // And a useful one on a grain held by many beams: within 1.5× of the truth, where
+        // the single-beam estimate falls below it (the grains move faster than any one beam
+        // with a fixed other end allows).
+        assert!(bound < 1.5 * omega_true, "{bound} vs {omega_true}");
+        assert!(beam < omega_true, "{beam} vs {omega_true}");
+    }
 }
