@@ -253,12 +253,44 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
     }
     let delta = strain * c.height_m;
     assert!(rel(sol.energy_j, 0.5 * sol.reaction_n * delta) < 1e-8);
-    // A Delaunay network of beams is softer than its cement.
-    let eb = config.material.beam_youngs_modulus_pa;
+    // Minimum potential energy: among the displacement fields that meet the same clamps (the
+    // bottom layer still, the top one moved down by δ, no grain turned), the solution stores
+    // the least. A uniaxial field, `u_z` linear in height between the layers, is one such
+    // field: an upper bound on the solution's energy that a wrong assembly or a wrong
+    // boundary condition would break, and one it should not meet (the grains relax).
+    let z = |i: usize| c.initial_positions[i].z;
+    let top_of_bottom = (0..n)
+        .filter(|&i| c.roles[i] == Role::Bottom)
+        .map(z)
+        .fold(f64::MIN, f64::max);
+    let bottom_of_top = (0..n)
+        .filter(|&i| c.roles[i] == Role::Top)
+        .map(z)
+        .fold(f64::MAX, f64::min);
+    let trial = |i: usize| -> Vector3<f64> {
+        let t = match c.roles[i] {
+            Role::Bottom => 0.0,
+            Role::Top => 1.0,
+            Role::Free => {
+                ((z(i) - top_of_bottom) / (bottom_of_top - top_of_bottom)).clamp(0.0, 1.0)
+            }
+        };
+        Vector3::new(0.0, 0.0, -delta * t)
+    };
+    let mut trial_energy = 0.0;
+    for b in 0..net.len() {
+        let (i, j) = (net.a[b] as usize, net.b[b] as usize);
+        let axis = (c.initial_positions[j] - c.initial_positions[i]).normalize();
+        let ke = stiffness_matrix(&net.section[b], &axis);
+        let mut u = SVector::<f64, 12>::zeros();
+        u.fixed_rows_mut::<3>(0).copy_from(&trial(i));
+        u.fixed_rows_mut::<3>(6).copy_from(&trial(j));
+        trial_energy += 0.5 * u.dot(&(ke * u));
+    }
     assert!(
-        sol.modulus_pa > 0.1 * eb && sol.modulus_pa < 1.2 * eb,
-        "E = {}",
-        sol.modulus_pa
+        sol.energy_j <= trial_energy * (1.0 + 1e-9) && sol.energy_j < 0.99 * trial_energy,
+        "solution {} J against the uniaxial field's {trial_energy} J",
+        sol.energy_j
     );
     // Linear: twice the strain, twice the reaction.
     let twice = crackle::implicit::solve_compression(&c, 2.0 * strain).unwrap();
