@@ -16,24 +16,6 @@ fn crackle() -> Command {
 /// files, quick to make.
 const TINY: &str = "[sample]\ndiameter_rmin = 120.0\nheight_rmin = 250.0\n";
 
-/// The columns docs/outputs.md documents for `file`: the backticked names in the first cell of
-/// each row of the tables under the headings that name it (before the heading's dash), in
-/// order.
-fn documented_columns(docs: &str, file: &str) -> Vec<String> {
-    let mut columns = Vec::new();
-    let mut inside = false;
-    for line in docs.lines() {
-        if line.starts_with("## ") || line.starts_with("### ") {
-            let title = line.split('—').next().unwrap_or("");
-            inside = line.starts_with("### ") && title.contains(&format!("`{file}`"));
-        } else if inside && line.starts_with("| `") {
-            let cell = line.split('|').nth(1).unwrap_or("");
-            columns.extend(cell.split('`').skip(1).step_by(2).map(str::to_string));
-        }
-    }
-    columns
-}
-
 #[test]
 fn sample_writes_the_documented_files() {
     let dir = common::temp_dir("cli-sample");
@@ -295,7 +277,7 @@ fn run_writes_the_documented_files() {
     let check_table = |name: &str, header: &str| {
         assert_eq!(read(name).lines().next(), Some(header), "{name}");
         assert_eq!(
-            documented_columns(&docs, name),
+            common::documented_columns(&docs, name),
             header.split(',').collect::<Vec<_>>(),
             "docs/outputs.md's table for {name} against its header"
         );

@@ -181,12 +181,16 @@ fn shards_resume_and_aggregate() {
     assert_eq!(json["seeds"], serde_json::json!([1, 2, 3, 4]));
     for table in ["aggregate_windows.csv", "aggregate_strain_bins.csv"] {
         let header = std::fs::read_to_string(whole.join(table)).unwrap();
-        for column in header.lines().next().unwrap().split(',') {
-            assert!(
-                docs.contains(&format!("`{column}`")),
-                "docs/ensembles.md lacks `{column}`"
-            );
-        }
+        assert_eq!(
+            common::documented_columns(&docs, table),
+            header
+                .lines()
+                .next()
+                .unwrap()
+                .split(',')
+                .collect::<Vec<_>>(),
+            "docs/ensembles.md's table for {table} against its header"
+        );
     }
     assert!(
         std::fs::metadata(whole.join("aggregate.rrd"))

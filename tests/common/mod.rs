@@ -71,3 +71,21 @@ pub fn clamped_chain_stiffness(
     }
     big.view((6, 6), (dofs - 6, dofs - 6)).into_owned()
 }
+
+/// The columns a doc (docs/outputs.md, docs/ensembles.md) documents for `file`: the backticked names in the first cell of
+/// each row of the tables under the headings that name it (before the heading's dash), in
+/// order.
+pub fn documented_columns(docs: &str, file: &str) -> Vec<String> {
+    let mut columns = Vec::new();
+    let mut inside = false;
+    for line in docs.lines() {
+        if line.starts_with("## ") || line.starts_with("### ") {
+            let title = line.split('—').next().unwrap_or("");
+            inside = line.starts_with("### ") && title.contains(&format!("`{file}`"));
+        } else if inside && line.starts_with("| `") {
+            let cell = line.split('|').nth(1).unwrap_or("");
+            columns.extend(cell.split('`').skip(1).step_by(2).map(str::to_string));
+        }
+    }
+    columns
+}
