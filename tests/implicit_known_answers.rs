@@ -228,15 +228,20 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
     // Residual force and torque on every grain: Σ over its beams of K_e u_e.
     let mut residual = vec![SVector::<f64, 6>::zeros(); n];
     let mut scale_f = 0.0f64;
+    // Beam b's (i, j, K_e, u_e) for grain displacements `disp` and rotations `rot`.
+    let element =
+        |b: usize, disp: &dyn Fn(usize) -> Vector3<f64>, rot: &dyn Fn(usize) -> Vector3<f64>| {
+            let (i, j) = (net.a[b] as usize, net.b[b] as usize);
+            let axis = (c.initial_positions[j] - c.initial_positions[i]).normalize();
+            let mut u = SVector::<f64, 12>::zeros();
+            u.fixed_rows_mut::<3>(0).copy_from(&disp(i));
+            u.fixed_rows_mut::<3>(3).copy_from(&rot(i));
+            u.fixed_rows_mut::<3>(6).copy_from(&disp(j));
+            u.fixed_rows_mut::<3>(9).copy_from(&rot(j));
+            (i, j, stiffness_matrix(&net.section[b], &axis), u)
+        };
     for b in 0..net.len() {
-        let (i, j) = (net.a[b] as usize, net.b[b] as usize);
-        let axis = (c.initial_positions[j] - c.initial_positions[i]).normalize();
-        let ke = stiffness_matrix(&net.section[b], &axis);
-        let mut u = SVector::<f64, 12>::zeros();
-        u.fixed_rows_mut::<3>(0).copy_from(&sol.displacement[i]);
-        u.fixed_rows_mut::<3>(3).copy_from(&sol.rotation[i]);
-        u.fixed_rows_mut::<3>(6).copy_from(&sol.displacement[j]);
-        u.fixed_rows_mut::<3>(9).copy_from(&sol.rotation[j]);
+        let (i, j, ke, u) = element(b, &|g| sol.displacement[g], &|g| sol.rotation[g]);
         let f = ke * u;
         residual[i] += f.fixed_rows::<6>(0);
         residual[j] += f.fixed_rows::<6>(6);
@@ -279,12 +284,7 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
     };
     let mut trial_energy = 0.0;
     for b in 0..net.len() {
-        let (i, j) = (net.a[b] as usize, net.b[b] as usize);
-        let axis = (c.initial_positions[j] - c.initial_positions[i]).normalize();
-        let ke = stiffness_matrix(&net.section[b], &axis);
-        let mut u = SVector::<f64, 12>::zeros();
-        u.fixed_rows_mut::<3>(0).copy_from(&trial(i));
-        u.fixed_rows_mut::<3>(6).copy_from(&trial(j));
+        let (_, _, ke, u) = element(b, &trial, &|_| Vector3::zeros());
         trial_energy += 0.5 * u.dot(&(ke * u));
     }
     assert!(
