@@ -1,5 +1,5 @@
-//! The 3D Euler–Bernoulli (optionally Timoshenko) beam element that cements two grains (paper §II.B, Eqs. 5–8;
-//! model.md §2–§3), co-rotational.
+//! The 3D Euler–Bernoulli (optionally Timoshenko) beam element that cements two grains
+//! (paper §II.B, Eqs. 5–8; model.md §2–§3), co-rotational.
 //!
 //! Each beam end carries a frame fixed in its grain's body, aligned with the beam at bonding.
 //! From the current chord `r_b − r_a` (length `L`, direction `x̂`) and the two grains'

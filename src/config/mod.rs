@@ -282,7 +282,8 @@ pub struct BondsConfig {
     /// `12EI/((1+Φ)l³)`. 1 gives the paper's own shear force (its Eq. 6, `Q = 3E_bI(Θ_i +
     /// Θ_j)/l²`, half the Euler–Bernoulli `6EI/l²`), and is the Timoshenko value of a
     /// beam of the paper's cross-section between touching equal grains (`Φ = 12EI/(κGSl²)`
-    /// ≈ 1.02 with `ν_b = 0.2`). The time step keeps the Euler–Bernoulli stiffnesses (a bound).
+    /// ≈ 1.02 with `ν_b = 0.2`). The time step and the beam dashpots keep the Euler–Bernoulli
+    /// stiffnesses (the step a bound, the dashpots' damping ratio that of the stiffer element).
     pub shear_flexibility: f64,
 }
 
