@@ -315,7 +315,8 @@ pub struct CompressionConfig {
     /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.
     pub layer_thickness_rmax: f64,
     /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
-    /// channel over its lightest grain. Dimensionless, default 0.1.
+    /// channel over its lightest grain (with the `network` step rule, of `2/ω_net`, the bound
+    /// on the assembled network's highest frequency). Dimensionless, default 0.1.
     pub dt_fraction: f64,
     /// What `dt_fraction` is a fraction of: `beam` (the default), `2/ω_max` of the fastest
     /// single beam against a fixed other end; or `network`, `2/ω_net` with `ω_net` the

@@ -133,7 +133,8 @@ pub enum DtRule {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EngineParams {
     /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
-    /// channel over its lightest grain. Default 0.1.
+    /// channel over its lightest grain (with the `network` step rule, of `2/ω_net`, the bound
+    /// on the assembled network's highest frequency). Default 0.1.
     pub dt_fraction: f64,
     /// What `dt_fraction` is a fraction of. Default [`DtRule::Beam`].
     pub dt_rule: DtRule,
