@@ -28,7 +28,7 @@ use nalgebra::Vector3;
 use serde::Serialize;
 
 use crate::analysis::lsq::fit_line;
-use crate::bonds::beam::{BreakThresholds, BreakingScope, stiffness_matrix};
+use crate::bonds::beam::{BendingAngle, BreakThresholds, BreakingScope, stiffness_matrix};
 use crate::bonds::network::BeamNetwork;
 use crate::compression::{Compression, Observer, Role, StressPoint};
 use crate::engine::BeamBreak;
@@ -358,12 +358,14 @@ pub fn solve_compression(c: &Compression, strain: f64) -> Result<ElasticSolution
     )
 }
 
-/// A beam's axial strain and larger end bending angle in the linear solution.
+/// A beam's axial strain and larger end angle `Θ` (by `angle`, as the breaking criterion
+/// reads it) in the linear solution.
 pub fn beam_deformation(
     net: &BeamNetwork,
     positions: &[Vector3<f64>],
     sol: &ElasticSolution,
     b: usize,
+    angle: BendingAngle,
 ) -> (f64, f64) {
     let (i, j) = (net.a[b] as usize, net.b[b] as usize);
     let chord = positions[j] - positions[i];
@@ -379,7 +381,9 @@ pub fn beam_deformation(
         (t - x * x.dot(&t)).norm()
     };
     let bend = perp(sol.rotation[i]).max(perp(sol.rotation[j]));
-    (axial, bend)
+    // The relative twist of the two ends about the chord (the element's φ, linearised).
+    let twist = x.dot(&(sol.rotation[j] - sol.rotation[i]));
+    (axial, angle.end_angle_sq(bend * bend, twist).sqrt())
 }
 
 /// The strain (compression positive) at which the first intact beam's criterion reaches 1
@@ -403,8 +407,8 @@ pub fn predicted_first_break_with(
 ) -> Option<(f64, usize)> {
     let mut best: Option<(f64, usize)> = None;
     for b in (0..net.len()).filter(|&b| net.intact[b]) {
-        let (axial, bend) = beam_deformation(net, positions, sol, b);
         let th = thresholds(b);
+        let (axial, bend) = beam_deformation(net, positions, sol, b, th.bending_angle);
         // Per unit strain; the deformation grows in proportion to the strain, so the beam's
         // criterion is `qa s² + qc s` at strain `s`.
         let a = axial / sol.strain;

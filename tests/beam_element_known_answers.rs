@@ -11,15 +11,17 @@
 //! - the forces are the gradient of the stored energy (central differences, to 1e-4 at a
 //!   deformation of 1e-4; the co-rotational element is consistent to first order);
 //! - breaking (paper Eq. 8): only elongated beams; stretching alone breaks a beam just past
-//!   `ε_th`, bending alone just past `Θ_th`;
+//!   `ε_th`, bending alone just past `Θ_th`; with `bending_angle = with_twist` a twist `φ`
+//!   alone just past `φ = 2Θ_th` (half of it at each end), bending `θ` and twist together
+//!   at `√(θ² + φ²/4) = Θ_th`, while the default reading ignores the twist;
 //! - the shear-flexible (Timoshenko) element, `Φ = 1`: the paper's own shear force (its
 //!   Eq. 6, `Q = 3EI(Θ_i + Θ_j)/l²`, i.e. `F = 6EIδ/L³` for the clamped–clamped offset) and
 //!   `M = 3EIδ/L²`, the stiffness matrix, the energy's gradient, and a clamped chain's tip
 //!   deflection `PL³/(3EI) + n P l0³ Φ/(12EI)` (bending plus shear, exact for end loads).
 
 use crackle::bonds::beam::{
-    BeamFrames, BeamSection, BreakThresholds, BreakingScope, Dominant, break_criterion,
-    deformation, elastic_load, stiffness_matrix, stored_energy, weibull_factors,
+    BeamFrames, BeamSection, BendingAngle, BreakThresholds, BreakingScope, Dominant,
+    break_criterion, deformation, elastic_load, stiffness_matrix, stored_energy, weibull_factors,
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3};
 
@@ -325,6 +327,53 @@ fn breaking_criterion_thresholds() {
     assert!(v > 1.0 && dom == Dominant::Bending, "{v}");
     let (v, _) = break_criterion(&s.section, &bend(2f64.to_radians() * 0.999), &t).unwrap();
     assert!(v < 1.0, "{v}");
+}
+
+/// The "generalized bending angle" read with the twist (`bonds.bending_angle = with_twist`):
+/// end b twisted about the chord by `φ` relative to end a counts `φ/2` at each end, so a
+/// pure twist breaks the beam just past `φ = 2Θ_th`; a bend `θ = 0.6 Θ_th` of end a with a
+/// twist `φ = 1.6 Θ_th` gives `√(0.36 + 0.64) = 1` (just past with 0.1 % more of both); the
+/// default reading (`bending`) sees no twist at all, and the two agree without twist.
+#[test]
+fn breaking_with_the_twist_counted_in_the_end_angle() {
+    let s = setup();
+    let axis = (s.rb - s.ra).normalize();
+    let l0 = s.section.l0;
+    let (y, _) = transverse(&axis);
+    let theta_th = 2f64.to_radians();
+    // A hair of stretch so that the beam counts as elongated under any scope.
+    let state = |bend: f64, twist: f64| {
+        let qa = UnitQuaternion::from_scaled_axis(y * bend) * s.qa;
+        let qb = UnitQuaternion::from_scaled_axis(axis * twist) * s.qb;
+        deformation(
+            &s.section,
+            &s.frames,
+            s.ra,
+            &qa,
+            s.rb + axis * (1e-9 * l0),
+            &qb,
+        )
+    };
+    let th = |bending_angle| BreakThresholds {
+        bending_angle,
+        ..BreakThresholds::default()
+    };
+    let value = |angle, d| break_criterion(&s.section, &d, &th(angle)).unwrap();
+    let twisted = |f: f64| state(0.0, 2.0 * theta_th * f);
+    let (v, dom) = value(BendingAngle::WithTwist, twisted(1.001));
+    assert!(v > 1.0 && dom == Dominant::Bending, "{v}");
+    assert!(value(BendingAngle::WithTwist, twisted(0.999)).0 < 1.0);
+    assert!(value(BendingAngle::Bending, twisted(1.5)).0 < 1e-6);
+    let both = |f: f64| state(0.6 * theta_th * f, 1.6 * theta_th * f);
+    assert!(value(BendingAngle::WithTwist, both(1.001)).0 > 1.0);
+    assert!(value(BendingAngle::WithTwist, both(0.999)).0 < 1.0);
+    let (b, _) = value(BendingAngle::Bending, both(1.0));
+    assert!((b - 0.6).abs() < 1e-3, "{b}");
+    let bent = state(0.7 * theta_th, 0.0);
+    assert_eq!(
+        value(BendingAngle::WithTwist, bent).0,
+        value(BendingAngle::Bending, bent).0
+    );
 }
 
 /// The scopes of the criterion on a beam compressed by `|ε| = ε_th/2` and bent at end

@@ -93,6 +93,39 @@ fn inclined_beam_break_is_predicted_from_both_terms() {
     assert!((criterion - 1.0).abs() < 1e-9, "criterion {criterion}");
 }
 
+/// The predicted first break reads the end angle as the dynamics does: a solution whose only
+/// deformation is a twist `φ = w s` of one beam (the other end still, `s` the solution's
+/// strain) breaks it, with `bending_angle = "with_twist"`, when the half-twist at each end
+/// reaches `Θ_th`, at the strain `2 Θ_th / w`; the default reading sees nothing that can
+/// break.
+#[test]
+fn predicted_first_break_counts_the_twist_when_asked() {
+    use crackle::bonds::beam::BendingAngle;
+    let l = 2.0 * R;
+    let axis = Vector3::new(0.6, 0.0, 0.8);
+    let (net, pos, roles) = chain(1, l, axis);
+    let strain = 1.0e-6;
+    let mut sol = solve_clamped(&net, &pos, &roles, 1.0e-3, 5.0e-4, strain).unwrap();
+    let rate = 3.0;
+    sol.displacement
+        .iter_mut()
+        .for_each(|d| *d = Vector3::zeros());
+    sol.rotation.iter_mut().for_each(|w| *w = Vector3::zeros());
+    sol.rotation[1] = axis * (rate * strain);
+    let th = |bending_angle| BreakThresholds {
+        bending_angle,
+        ..BreakThresholds::default()
+    };
+    assert!(predicted_first_break(&net, &pos, &sol, &th(BendingAngle::Bending)).is_none());
+    let t = th(BendingAngle::WithTwist);
+    let (s_break, beam) = predicted_first_break(&net, &pos, &sol, &t).unwrap();
+    assert_eq!(beam, 0);
+    assert!(
+        (s_break * rate / (2.0 * t.angle) - 1.0).abs() < 1e-12,
+        "with_twist at {s_break}"
+    );
+}
+
 /// A beam that the loading shortens and turns: pushing the top grain (above and beside the
 /// bottom one) down by δ shortens the beam by δ sin α and turns its chord by δ cos α / l.
 /// Only elongated beams breaking, it never breaks; with the bending term for every beam it

@@ -36,7 +36,10 @@
 //!
 //! Breaking (paper Eq. 8): `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th > 1`, `ε = Δl/l0`, applied by
 //! the [`BreakingScope`] of the run: to elongated beams only, with the stretch term in tension
-//! only and the bending term for every beam, or with both terms for every beam.
+//! only and the bending term for every beam, or with both terms for every beam. The paper's
+//! "generalized bending angle" of an end is read by the [`BendingAngle`] of the run: the
+//! bending rotation `|θ|` alone, or the end's whole rotation relative to the beam's mid-frame,
+//! `√(|θ|² + (φ/2)²)`, half the relative twist counted at each end.
 
 use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
@@ -246,6 +249,41 @@ impl BreakingScope {
     }
 }
 
+/// What the "generalized bending angle" `Θ` of a beam end is in the breaking criterion
+/// (paper Eq. 8). The paper names it without defining it; its beam (Eqs. 5–7) has bending
+/// and torsion, and the rotation of an end relative to the beam includes both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BendingAngle {
+    /// The end's bending rotation relative to the chord, `|θ|` (model.md §3).
+    #[default]
+    Bending,
+    /// The end's whole rotation relative to the beam's mid-frame, `√(|θ|² + (φ/2)²)`, `φ`
+    /// the relative twist of the two ends: a twisted contact fails as a bent one does.
+    WithTwist,
+}
+
+impl BendingAngle {
+    /// The name as written in a config file.
+    pub fn name(self) -> &'static str {
+        match self {
+            BendingAngle::Bending => "bending",
+            BendingAngle::WithTwist => "with_twist",
+        }
+    }
+
+    /// The squared angle of an end whose bending rotation has squared norm `theta_sq`, on a
+    /// beam twisted by `twist` (the twist's share is the same at both ends, so it may be
+    /// added after the larger end is chosen).
+    #[inline(always)]
+    pub fn end_angle_sq(self, theta_sq: f64, twist: f64) -> f64 {
+        match self {
+            BendingAngle::Bending => theta_sq,
+            BendingAngle::WithTwist => theta_sq + 0.25 * twist * twist,
+        }
+    }
+}
+
 /// Thresholds of the breaking criterion (paper Eq. 8) and the beams it applies to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BreakThresholds {
@@ -256,6 +294,9 @@ pub struct BreakThresholds {
     /// Which beams the terms apply to. Default [`BreakingScope::BendingAlways`] (that of
     /// `bonds.breaking`).
     pub scope: BreakingScope,
+    /// What an end's angle `Θ` is. Default [`BendingAngle::Bending`] (that of
+    /// `bonds.bending_angle`).
+    pub bending_angle: BendingAngle,
 }
 
 impl Default for BreakThresholds {
@@ -264,6 +305,7 @@ impl Default for BreakThresholds {
             strain: 0.003,
             angle: 2f64.to_radians(),
             scope: BreakingScope::BendingAlways,
+            bending_angle: BendingAngle::Bending,
         }
     }
 }
@@ -300,7 +342,7 @@ impl BreakThresholds {
         BreakThresholds {
             strain: self.strain * strain,
             angle: self.angle * angle,
-            scope: self.scope,
+            ..*self
         }
     }
 }
@@ -399,16 +441,18 @@ pub fn stored_energy(section: &BeamSection, d: &Deformation) -> f64 {
         + 0.5 * section.torsion_stiffness() * d.twist * d.twist
 }
 
-/// The breaking criterion's value `(ε/ε_th)² + max(|θ_a|, |θ_b|)/Θ_th` and which term is the
+/// The breaking criterion's value `(ε/ε_th)² + max(|Θ_a|, |Θ_b|)/Θ_th` and which term is the
 /// larger; `None` for a beam that cannot break in its state (a compressed beam, when only
-/// elongated beams break).
+/// elongated beams break). `Θ` is the end's angle by the thresholds' [`BendingAngle`].
 pub fn break_criterion(
     section: &BeamSection,
     d: &Deformation,
     thresholds: &BreakThresholds,
 ) -> Option<(f64, Dominant)> {
     let strain = d.elongation / section.l0;
-    thresholds.criterion(strain, d.theta_a.norm().max(d.theta_b.norm()))
+    let theta_sq = d.theta_a.norm_squared().max(d.theta_b.norm_squared());
+    let theta_sq = thresholds.bending_angle.end_angle_sq(theta_sq, d.twist);
+    thresholds.criterion(strain, theta_sq.sqrt())
 }
 
 /// The element's linear 12×12 stiffness matrix in the world frame, for a beam along `axis`
@@ -617,12 +661,9 @@ pub fn break_criterion_fast(
         return None;
     }
     let strain = d.elongation * kernel.inv_l0;
-    let theta = d
-        .theta_a
-        .norm_squared()
-        .max(d.theta_b.norm_squared())
-        .sqrt();
-    thresholds.criterion(strain, theta)
+    let theta_sq = d.theta_a.norm_squared().max(d.theta_b.norm_squared());
+    let theta_sq = thresholds.bending_angle.end_angle_sq(theta_sq, d.twist);
+    thresholds.criterion(strain, theta_sq.sqrt())
 }
 
 #[cfg(test)]
@@ -690,13 +731,18 @@ mod tests {
         ] {
             assert!((f - s).norm() <= 1e-12 * s.norm());
         }
-        let t = BreakThresholds::default();
-        let (cf, cs) = (
-            break_criterion_fast(&kernel, &fast, &t).unwrap(),
-            break_criterion(&section, &slow, &t).unwrap(),
-        );
-        assert!(close(cf.0, cs.0));
-        assert_eq!(cf.1, cs.1);
+        for bending_angle in [BendingAngle::Bending, BendingAngle::WithTwist] {
+            let t = BreakThresholds {
+                bending_angle,
+                ..BreakThresholds::default()
+            };
+            let (cf, cs) = (
+                break_criterion_fast(&kernel, &fast, &t).unwrap(),
+                break_criterion(&section, &slow, &t).unwrap(),
+            );
+            assert!(close(cf.0, cs.0));
+            assert_eq!(cf.1, cs.1);
+        }
         // Frames that differ have no kernel.
         let turned = UnitQuaternion::from_scaled_axis(Vector3::new(0.0, 0.0, 0.5));
         let other = BeamFrames::at_bonding(r_a, r_b, &identity, &turned);

@@ -287,6 +287,7 @@ impl Compression {
                 strain: b.strain_threshold,
                 angle: b.bending_threshold_deg.to_radians(),
                 scope: b.breaking,
+                bending_angle: b.bending_angle,
             },
             contacts: Some(contacts),
             ..Default::default()

@@ -11,7 +11,7 @@
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::bonds::beam::BreakingScope;
+pub use crate::bonds::beam::{BendingAngle, BreakingScope};
 pub use crate::contacts::TangentialLaw;
 use crate::error::ConfigError;
 
@@ -266,6 +266,11 @@ pub struct BondsConfig {
     /// `elongated` no compressed beam ever breaks and the sample never fails
     /// (docs/model-choices.md).
     pub breaking: BreakingScope,
+    /// What the "generalized bending angle" `Θ` of a beam end in the criterion is: `bending`,
+    /// the end's bending rotation relative to the chord (the default, model.md §3), or
+    /// `with_twist`, its whole rotation relative to the beam's mid-frame, half the relative
+    /// twist counted at each end (see [`BendingAngle`]).
+    pub bending_angle: BendingAngle,
     /// Strain threshold `ε_th` of the criterion, dimensionless. Default 0.003 (the paper's).
     pub strain_threshold: f64,
     /// Bending threshold `Θ_th` of the criterion, degrees. Default 2 (the paper's).
@@ -292,6 +297,7 @@ impl Default for BondsConfig {
         BondsConfig {
             max_length_ratio: 1.2,
             breaking: BreakingScope::BendingAlways,
+            bending_angle: BendingAngle::Bending,
             strain_threshold: 0.003,
             bending_threshold_deg: 2.0,
             weibull_shape: 0.0,

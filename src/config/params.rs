@@ -208,6 +208,11 @@ pub const PARAMS: &[Param] = &[
         "–",
         Choice(&["elongated", "bending_always", "any_strain", "signed"]),
     ),
+    p(
+        "bonds.bending_angle",
+        "–",
+        Choice(&["bending", "with_twist"]),
+    ),
     p("bonds.strain_threshold", "–", r(Open(0.0), Closed(1.0))),
     p(
         "bonds.bending_threshold_deg",
