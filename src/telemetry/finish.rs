@@ -185,7 +185,9 @@ impl Telemetry {
     /// reassembled sample coloured by fragment size, the fragment mass distribution and the
     /// summary; then flushes.
     pub fn finish(&mut self, run: &Compression, result: &RunResult) -> Result<(), TelemetryError> {
-        self.close_burst(run)?;
+        if let Some(burst) = self.grouper.finish(|n| run.strain_at(n)) {
+            self.close_burst(run, burst)?;
+        }
         self.log_centres()?;
         let s = &result.summary;
         let step_of = |strain: f64| point_at(result, strain).map(|p| p.step);

@@ -51,6 +51,7 @@ use nalgebra::Vector3;
 use rerun::RecordingStream;
 
 use crate::Config;
+use crate::analysis::bursts::{Burst, BurstGrouper};
 use crate::analysis::crackling::{BurstRecord, StatsParams, correlation_radii, window_stats};
 use crate::analysis::powerlaw::Cutoff;
 use crate::analysis::spatial::correlation_integral;
@@ -84,17 +85,6 @@ fn burst_colour(id: u64) -> [u8; 3] {
     [(r * 255.0) as u8, (g * 255.0) as u8, (b * 255.0) as u8]
 }
 
-/// A burst still collecting breaks.
-struct OpenBurst {
-    id: u64,
-    first: u64,
-    last: u64,
-    energy_j: f64,
-    centre_sum: Vector3<f64>,
-    /// Beams broken in it so far.
-    size: usize,
-}
-
 /// Streams a compression run to a recording.
 pub struct Telemetry {
     rec: RecordingStream,
@@ -102,15 +92,12 @@ pub struct Telemetry {
     /// disk): the stream is then left to the process's exit instead of being joined.
     writer_stuck: bool,
     frame_every: u64,
-    tc_steps: f64,
+    /// The burst rule, shared with the analysis (`bursts.tc_steps`).
+    grouper: BurstGrouper,
     params: StatsParams,
     max_strain: f64,
-    dt: f64,
-    open: Option<OpenBurst>,
-    next_burst: u64,
     /// The closed bursts, in order (the last one's waiting time is set when the next starts).
     closed: Vec<BurstRecord>,
-    last_closed_step: Option<u64>,
     /// Of the closed bursts: centres (m), radii and colours as logged.
     centres: Vec<[f32; 3]>,
     centre_radii: Vec<f32>,
@@ -156,14 +143,10 @@ impl Telemetry {
             rec,
             writer_stuck: false,
             frame_every: (total_steps / frames.max(1)).max(1),
-            tc_steps: config.bursts.tc_steps,
+            grouper: BurstGrouper::new(config.bursts.tc_steps, run.engine.dt()),
             params: stats_params(config, run.engine.net.len(), run.diameter_m),
             max_strain,
-            dt: run.engine.dt(),
-            open: None,
-            next_burst: 0,
             closed: Vec::new(),
-            last_closed_step: None,
             centres: Vec::new(),
             centre_radii: Vec::new(),
             centre_colours: Vec::new(),
@@ -215,26 +198,14 @@ impl Telemetry {
 
     /// Closes the open burst: its breaks stay visible as one entity, its centre joins the
     /// burst centres, its size the size series; a full window logs its statistics.
-    fn close_burst(&mut self, run: &Compression) -> Result<(), TelemetryError> {
-        let Some(b) = self.open.take() else {
-            return Ok(());
-        };
-        self.set_time_at(run, b.last);
-        let size = b.size;
-        let mid = 0.5 * (b.first + b.last) as f64;
-        let strain = run.strain_at(mid);
-        let centre = b.centre_sum / size as f64;
-        self.closed.push(BurstRecord {
-            size,
-            strain,
-            energy_j: b.energy_j,
-            duration_s: (b.last - b.first) as f64 * self.dt,
-            waiting_time_s: f64::NAN,
-            position: [centre.x, centre.y, centre.z],
-        });
-        self.last_closed_step = Some(b.last);
+    /// Logs a burst the grouper has just closed.
+    fn close_burst(&mut self, run: &Compression, burst: Burst) -> Result<(), TelemetryError> {
+        self.set_time_at(run, burst.last_step);
+        let record = BurstRecord::from(&burst);
+        let (size, strain, centre) = (record.size, record.strain, record.position);
+        self.closed.push(record);
         self.centres
-            .push([centre.x as f32, centre.y as f32, centre.z as f32]);
+            .push([centre[0] as f32, centre[1] as f32, centre[2] as f32]);
         self.centre_radii
             .push(self.break_radius * (size as f32).cbrt());
         self.centre_colours.push(self.strain_colour(strain));
@@ -419,46 +390,20 @@ pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20
 impl Observer for Telemetry {
     fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) {
         let step = run.step_count();
-        // The same rule as the burst table: a gap of t_c or more ends a burst.
-        if self
-            .open
-            .as_ref()
-            .is_some_and(|b| (step - b.last) as f64 >= self.tc_steps)
-        {
-            let _ = self.close_burst(run);
+        // The burst table's own rule: a gap of t_c or more ends a burst.
+        if let Some(burst) = self.grouper.close_before(step, |n| run.strain_at(n)) {
+            let _ = self.close_burst(run, burst);
         }
-        if !breaks.is_empty() {
+        if let Some(joined) = self.grouper.add(step, breaks) {
             self.set_time(run);
-            let open = match self.open.as_mut() {
-                Some(b) => b,
-                None => {
-                    if let (Some(last), Some(prev)) =
-                        (self.last_closed_step, self.closed.last_mut())
-                    {
-                        prev.waiting_time_s = (step - last) as f64 * self.dt;
-                    }
-                    self.next_burst += 1;
-                    self.open.insert(OpenBurst {
-                        id: self.next_burst - 1,
-                        first: step,
-                        last: step,
-                        energy_j: 0.0,
-                        centre_sum: Vector3::zeros(),
-                        size: 0,
-                    })
-                }
-            };
-            open.last = step;
+            if let (Some(w), Some(prev)) = (joined.waiting_time_s, self.closed.last_mut()) {
+                prev.waiting_time_s = w;
+            }
             let new: Vec<[f32; 3]> = breaks
                 .iter()
                 .map(|b| b.midpoint.map(|x| x as f32))
                 .collect();
-            for b in breaks {
-                open.energy_j += b.energy_j;
-                open.centre_sum += Vector3::from(b.midpoint);
-            }
-            open.size += new.len();
-            let c = burst_colour(open.id);
+            let c = burst_colour(joined.id as u64);
             let _ = self.rec.log(
                 entities::BREAKS,
                 &rerun::Points3D::new(new)
