@@ -884,3 +884,36 @@ fn analyze_finds_the_bridge_the_run_found() {
         Some(bridge)
     );
 }
+
+/// A reader that stops reading (`crackle config | head -1`) ends the command quietly: exit 0,
+/// nothing on stderr, no panic; a full disk stays an error (exit 1, one line).
+#[test]
+fn a_closed_pipe_ends_a_printing_command_quietly() {
+    for args in [
+        &["config", "--preset", "paper"][..],
+        &["timestep", "--preset", "small"][..],
+    ] {
+        let mut child = crackle()
+            .args(args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Close the reading end before the command prints anything.
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?}, {stderr}", out.status);
+        assert!(stderr.is_empty(), "{args:?}: {stderr}");
+    }
+    if let Ok(full) = std::fs::File::create("/dev/full") {
+        let out = crackle()
+            .args(["config", "--preset", "paper"])
+            .stdout(full)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{stderr}");
+        assert_eq!(stderr.lines().count(), 1, "{stderr}");
+    }
+}

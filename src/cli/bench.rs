@@ -73,7 +73,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
                 timed(repeat, || Ok(sediment(&config, &mut Silent)))?;
             let (particles, dropped, steps) = (packing.len(), report.dropped, report.total_steps);
             if args.json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::json!({
                         "stage": "sample",
@@ -87,14 +87,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         "grains_per_sec": dropped as f64 / best,
                         "ns_per_step": best * 1e9 / steps as f64,
                     })
-                );
+                )?;
             } else {
-                println!(
+                outln!(
                     "sample ({}): {particles} grains kept of {dropped} dropped, {steps} steps; best {best:.3} s, median {median:.3} s ({:.0} grains/s, {:.1} ns/step)",
                     config.preset.name(),
                     dropped as f64 / best,
                     best * 1e9 / steps as f64
-                );
+                )?;
             }
         }
         Stage::Step => {
@@ -123,7 +123,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             let ns = secs * 1e9 / (args.steps as f64 * beams as f64);
             let per_sec = args.steps as f64 / secs;
             if args.json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::json!({
                         "stage": "step",
@@ -136,15 +136,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         "steps_per_sec": per_sec,
                         "avx2": avx2,
                     })
-                );
+                )?;
             } else {
-                println!(
+                outln!(
                     "step ({}): {} grains, {beams} beams, {threads} threads, {} steps{}: {ns:.1} ns per beam-step, {per_sec:.1} steps/s",
                     config.preset.name(),
                     packing.len(),
                     args.steps,
                     if avx2 { ", AVX2" } else { "" },
-                );
+                )?;
             }
         }
         Stage::Contacts => {
@@ -157,7 +157,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             })?;
             let particles = packing.len();
             if args.json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::json!({
                         "stage": "contacts",
@@ -169,15 +169,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         "best_secs": best,
                         "median_secs": median,
                     })
-                );
+                )?;
             } else {
-                println!(
+                outln!(
                     "contacts ({}): {particles} grains, {pairs} candidate pairs, {} threads; best {:.2} ms, median {:.2} ms",
                     config.preset.name(),
                     rayon::current_num_threads(),
                     best * 1e3,
                     median * 1e3
-                );
+                )?;
             }
         }
         Stage::Bonds => {
@@ -188,7 +188,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             })?;
             let particles = packing.len();
             if args.json {
-                println!(
+                outln!(
                     "{}",
                     serde_json::json!({
                         "stage": "bonds",
@@ -200,13 +200,13 @@ pub fn run(args: BenchArgs) -> Result<()> {
                         "best_secs": best,
                         "median_secs": median,
                     })
-                );
+                )?;
             } else {
-                println!(
+                outln!(
                     "bonds ({}): {particles} grains, {beams} Delaunay edges ({:.2} per grain); best {best:.3} s, median {median:.3} s",
                     config.preset.name(),
                     beams as f64 / particles as f64
-                );
+                )?;
             }
         }
     }

@@ -60,9 +60,9 @@ pub fn run(args: CompareArgs) -> Result<()> {
     let b = Recording::open_complete(&args.b)?;
     let c = compare(digest(&a)?, digest(&b)?, tol);
     if args.json {
-        println!("{}", serde_json::to_string_pretty(&c)?);
+        outln!("{}", serde_json::to_string_pretty(&c)?)?;
     } else {
-        print!("{}", c.table());
+        out!("{}", c.table())?;
     }
     if !c.within_tolerance {
         std::process::exit(1);

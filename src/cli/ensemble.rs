@@ -455,7 +455,7 @@ pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
         crackle::telemetry::aggregate::log_aggregate(&rec, &agg)?;
     }
     if !args.quiet {
-        print!("{}", describe(&agg));
+        out!("{}", describe(&agg))?;
     }
     Ok(())
 }

@@ -1,6 +1,21 @@
 //! Command-line interface: clap commands, each resolving its settings once
 //! (command line > config file > preset > defaults) and calling the library.
 
+/// `print!` that returns the write's error instead of panicking: a reader that has gone
+/// (`crackle timestep | head`) ends the command quietly (see [`StdoutClosed`]).
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!($($arg)*))
+    };
+}
+
+/// `println!` as [`out!`] does it.
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::cli::write_stdout(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
 mod analyze;
 mod bench;
 mod blueprint;
@@ -178,6 +193,21 @@ struct ConfigArgs {
 }
 
 /// Parses the command line and runs the command.
+/// Standard output was closed by its reader: not an error of the command, which ends quietly.
+#[derive(Debug, thiserror::Error)]
+#[error("standard output closed")]
+pub struct StdoutClosed;
+
+/// Writes to standard output; a broken pipe becomes [`StdoutClosed`], any other failure an
+/// error.
+pub fn write_stdout(args: std::fmt::Arguments) -> Result<()> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_fmt(args) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(StdoutClosed.into()),
+        r => Ok(r?),
+    }
+}
+
 pub fn main() -> Result<()> {
     if let Err(e) = signals::install() {
         eprintln!("crackle: warning: cannot watch for SIGINT and SIGTERM: {e}");
@@ -224,9 +254,9 @@ pub fn main() -> Result<()> {
         Command::Config(args) => {
             let config = args.common.resolve_unchecked()?;
             if args.params {
-                print!("{}", config.parameter_table());
+                out!("{}", config.parameter_table())?;
             } else {
-                print!("{}", config.to_toml());
+                out!("{}", config.to_toml())?;
             }
             Ok(())
         }

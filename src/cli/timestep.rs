@@ -40,7 +40,7 @@ pub fn run(args: TimestepArgs) -> Result<()> {
     let per_step = config.compression.strain_per_step;
     let r_min = packing.r_min_m;
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&serde_json::json!({
                 "preset": config.preset.name(),
@@ -57,44 +57,42 @@ pub fn run(args: TimestepArgs) -> Result<()> {
                 "omega_bound_network": omega_net,
                 "network_over_beam": omega_net / omega_beam,
             }))?
-        );
+        )?;
         return Ok(());
     }
     let rule = match config.compression.dt_rule {
         crackle::engine::DtRule::Beam => "2/ω_max (the fastest beam)",
         crackle::engine::DtRule::Network => "2/ω_net (the network's bound)",
     };
-    println!(
+    outln!(
         "timestep ({}): {} grains, {} beams; dt = {:.4e} s = {} × {rule}",
         config.preset.name(),
         packing.len(),
         e.net.len(),
         dt,
         config.compression.dt_fraction
-    );
-    println!(
-        "channel    ω_max (rad/s)  2/ω_max (s)  lighter grain (R_min)  beams with ω ≥ ω_max/2"
-    );
+    )?;
+    outln!("channel    ω_max (rad/s)  2/ω_max (s)  lighter grain (R_min)  beams with ω ≥ ω_max/2")?;
     for l in &limits {
-        println!(
+        outln!(
             "{:<10} {:>13.4e}  {:>11.4e}  {:>21.2}  {:>22}",
             l.channel,
             l.omega_max,
             l.dt_limit_s,
             l.radius_m / r_min,
             l.beams_within_half
-        );
+        )?;
     }
-    println!(
+    outln!(
         "network: ω ≤ {omega_net:.4e} rad/s (Gershgorin bound on the assembled beams), {:.3} × the \
          per-beam ω_max; the step is ω_net Δt = {:.3} by it",
         omega_net / omega_beam,
         omega_net * dt
-    );
-    println!(
+    )?;
+    outln!(
         "loading: ε̇Δt = {per_step:e}, {:.3e} steps per unit strain, ε̇ = {:.4e} /s",
         1.0 / per_step,
         per_step / dt
-    );
+    )?;
     Ok(())
 }

@@ -115,10 +115,10 @@ pub fn run(args: VersusArgs) -> Result<()> {
             preset,
             rows: &rows,
         };
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&out).expect("the table serialises")
-        );
+        )?;
     } else {
         let heading = format!(
             "versus-paper: {} ({} sample{}, preset {}, {:.0} grains on average; the paper: 20 000 grains, 600–740 samples)",
@@ -128,7 +128,7 @@ pub fn run(args: VersusArgs) -> Result<()> {
             preset.unwrap_or("unknown"),
             particles
         );
-        print!("{}", describe(&rows, &heading));
+        out!("{}", describe(&rows, &heading))?;
     }
     Ok(())
 }
@@ -250,7 +250,7 @@ pub fn aggregate_sweep(dir: &Path, ratio_bin: f64, no_recording: bool, quiet: bo
                     .join(", "),
                 p.samples
             );
-            print!("{}", describe(&p.rows, &heading));
+            out!("{}", describe(&p.rows, &heading))?;
         }
         eprintln!(
             "aggregate: {} of {} points -> {}",
