@@ -36,6 +36,7 @@ use super::Packing;
 use super::grid::Grid;
 use super::radii::RadiusDistribution;
 use crate::config::Config;
+use crate::contacts::hertz_normal;
 use crate::integrate::gear::GearState;
 use crate::progress::Progress;
 
@@ -485,10 +486,8 @@ fn contact_force(
         let xi = nb.r_sum - dist;
         gap = gap.min(-xi);
         contacts += 1;
-        let xi_dot = -v.dot(&n);
-        let sq = xi.sqrt();
         // The dashpot may not pull: the normal force of a separating pair is clipped at 0.
-        let fn_ = nb.k * (xi * sq + g.damping * sq * xi_dot);
+        let fn_ = hertz_normal(nb.k, g.damping, xi, -v.dot(&n));
         if fn_ > 0.0 {
             f += n * fn_;
         }
@@ -497,8 +496,7 @@ fn contact_force(
     gap = gap.min(-xi);
     if xi > 0.0 {
         contacts += 1;
-        let sq = xi.sqrt();
-        let fn_ = g.k_floor * (xi * sq - g.damping * sq * v.z);
+        let fn_ = hertz_normal(g.k_floor, g.damping, xi, -v.z);
         if fn_ > 0.0 {
             f.z += fn_;
         }
