@@ -413,14 +413,32 @@ pub fn deformation_rotated(
 
 /// The elastic forces and moments of the deformed beam on its grains.
 pub fn elastic_load(section: &BeamSection, d: &Deformation) -> BeamLoad {
-    let eil = section.bending_stiffness();
-    let BendCoefficients { near, far } = section.bending_coefficients();
-    let bend_a = -(near * d.theta_a + far * d.theta_b) * eil;
-    let bend_b = -(far * d.theta_a + near * d.theta_b) * eil;
+    element_load(
+        [
+            section.axial_stiffness(),
+            section.bending_stiffness(),
+            section.torsion_stiffness(),
+        ],
+        section.bending_coefficients(),
+        d,
+    )
+}
+
+/// The element itself (module docs), from the stiffnesses `[EA/l0, EI/l0, GJ/l0]` and the
+/// bending coefficients: the one law that [`elastic_load`] and [`elastic_load_fast`] apply.
+#[inline(always)]
+fn element_load(
+    [k_axial, k_bend, k_twist]: [f64; 3],
+    bend: BendCoefficients,
+    d: &Deformation,
+) -> BeamLoad {
+    let BendCoefficients { near, far } = bend;
+    let bend_a = -(near * d.theta_a + far * d.theta_b) * k_bend;
+    let bend_b = -(far * d.theta_a + near * d.theta_b) * k_bend;
     // Shear from the torque balance of the bending moments about the current chord.
     let shear_b = d.axis.cross(&(bend_a + bend_b)) / d.length;
-    let axial_b = -d.axis * (section.axial_stiffness() * d.elongation);
-    let torsion = d.axis * (section.torsion_stiffness() * d.twist);
+    let axial_b = -d.axis * (k_axial * d.elongation);
+    let torsion = d.axis * (k_twist * d.twist);
     BeamLoad {
         force_a: -(shear_b + axial_b),
         moment_a: bend_a + torsion,
@@ -636,18 +654,7 @@ pub fn deformation_fast(
 /// (the same for every beam: `bonds.shear_flexibility` is one value per run).
 #[inline(always)]
 pub fn elastic_load_fast(kernel: &BeamKernel, bend: BendCoefficients, d: &Deformation) -> BeamLoad {
-    let BendCoefficients { near, far } = bend;
-    let bend_a = -(near * d.theta_a + far * d.theta_b) * kernel.k_bend;
-    let bend_b = -(far * d.theta_a + near * d.theta_b) * kernel.k_bend;
-    let shear_b = d.axis.cross(&(bend_a + bend_b)) / d.length;
-    let axial_b = -d.axis * (kernel.k_axial * d.elongation);
-    let torsion = d.axis * (kernel.k_twist * d.twist);
-    BeamLoad {
-        force_a: -(shear_b + axial_b),
-        moment_a: bend_a + torsion,
-        force_b: shear_b + axial_b,
-        moment_b: bend_b - torsion,
-    }
+    element_load([kernel.k_axial, kernel.k_bend, kernel.k_twist], bend, d)
 }
 
 /// [`break_criterion`] with the kernel's `1/l0`.
