@@ -7,7 +7,7 @@
 //! to `high_fraction · s_mid`, `s_mid` the middle one of the three principal standard
 //! deviations of the points (for a cylinder `D0/4`, for a disc across it the same): beyond
 //! that the finite extent bends `C(r)` down. With the default 0.2 a uniform catalogue in the
-//! paper's cylinder gives `D2 = 3.0` and one on a plane `2.0` (tests/correlation_dimension.rs).
+//! paper's cylinder gives `D2 = 3.0` and one on a plane `2.0` (tests/suite/correlation_dimension.rs).
 //! `n` points cannot resolve a dimension above ≈ `2 log10 n`.
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};

@@ -5,7 +5,7 @@
 //! a cube approaches the cube), and every point is a vertex. A packing gets ≈ 6–7.5 edges per
 //! grain (model.md §2: 135 948 beams for 22 013 grains in a reference sample).
 
-mod common;
+use crate::common;
 
 use crackle::bonds::delaunay::{delaunay_edges, tetrahedralize};
 use rand::{RngExt, SeedableRng};

@@ -14,7 +14,7 @@
 //! - on a sedimented sample: every free grain in equilibrium (`K u = 0` at free DOFs) and
 //!   Clapeyron's theorem `½ uᵀ K u = ½ F δ` to round-off.
 
-mod common;
+use crate::common;
 
 use crackle::bonds::beam::{BreakThresholds, stiffness_matrix};
 use crackle::bonds::network::BeamNetwork;
@@ -348,11 +348,7 @@ fn shear_flexible_run_converges_to_the_implicit_solution() {
 }
 
 fn explicit_matches_implicit(extra: &str) {
-    let text = format!(
-        "preset = \"small\"\n\
-        [sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
-        diameter_rmin = 40.0\nheight_rmin = 92.0\n{extra}"
-    );
+    let text = format!("{}{extra}", tiny!("preset = \"small\"\n", ""));
     let config = crackle::Config::resolve(Some(("tiny.toml", &text)), &Default::default()).unwrap();
     let (packing, _) = crackle::sample::sediment(&config, &mut crackle::progress::Silent);
     let mut c = crackle::experiment::prepare(&packing, &config).unwrap();

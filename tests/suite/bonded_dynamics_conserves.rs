@@ -11,7 +11,7 @@
 //! - a beam pulled at constant speed breaks on the first step at which `ε > ε_th`, not before;
 //! - 1 and 2 threads give the same bits.
 
-mod common;
+use crate::common;
 
 use crackle::bonds::network::BeamNetwork;
 use crackle::engine::{Bodies, Engine, EngineParams, Integrator};

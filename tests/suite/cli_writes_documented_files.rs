@@ -4,13 +4,8 @@
 //! code 2, one line on stderr naming the problem, and leaves nothing behind.
 
 use std::path::Path;
-use std::process::Command;
 
-mod common;
-
-fn crackle() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_crackle"))
-}
+use crate::common::{self, crackle};
 
 /// A cylinder a quarter of the paper's height and diameter (≈ 300 grains): enough for the
 /// files, quick to make.
@@ -125,8 +120,7 @@ fn bad_input_exits_2_with_one_line_and_writes_nothing() {
     let thick = dir.join("thick.toml");
     std::fs::write(
         &thick,
-        "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
-         diameter_rmin = 40.0\nheight_rmin = 92.0\n[compression]\nlayer_thickness_rmax = 20.0\n",
+        tiny!("", "[compression]\nlayer_thickness_rmax = 20.0\n"),
     )
     .unwrap();
     assert_bad_input(
@@ -248,9 +242,11 @@ fn run_writes_the_documented_files() {
     let cfg = dir.join("run.toml");
     std::fs::write(
         &cfg,
-        "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
-         diameter_rmin = 40.0\nheight_rmin = 92.0\n\
-         [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.012\n",
+        tiny!(
+            "",
+            "\
+         [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.012\n"
+        ),
     )
     .unwrap();
     let out = dir.join("out");

@@ -8,15 +8,13 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-mod common;
+use crate::common::{self, crackle};
 
-const TINY: &str = "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
-    diameter_rmin = 40.0\nheight_rmin = 92.0\n\
-    [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.005\n";
-
-fn crackle() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_crackle"))
-}
+const TINY: &str = tiny!(
+    "",
+    "\
+    [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.005\n"
+);
 
 fn ensemble(cfg: &Path, out: &Path, extra: &[&str]) -> Command {
     let mut c = crackle();

@@ -4,7 +4,7 @@
 //! identical; another seed gives another sample. The cylinder is wide (batches of 6 grains),
 //! so the parallel path and its conflict re-runs are exercised.
 
-mod common;
+use crate::common;
 
 use crackle::sample::{packing_stats, sediment};
 

@@ -1,5 +1,26 @@
-//! Shared fixtures: the `small` preset's sample, built once per test binary.
+//! Shared fixtures: the tiny sample's configuration, the `small` preset's sample (built once
+//! for the whole suite), the command under test, temporary directories.
 #![allow(dead_code)]
+
+/// The tiny sample every fast end-to-end test runs (≈ 1 000 grains: radius ratio 4, 40 R_min
+/// across, 92 high), as TOML: `tiny!(before, after)` puts `before` (top-level keys such as
+/// the preset) ahead of its `[sample]` table and `after` (more tables) behind it, as one
+/// string literal.
+macro_rules! tiny {
+    ($before:literal, $after:literal) => {
+        concat!(
+            $before,
+            "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n",
+            "diameter_rmin = 40.0\nheight_rmin = 92.0\n",
+            $after
+        )
+    };
+}
+
+/// The `crackle` binary of this build.
+pub fn crackle() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_crackle"))
+}
 
 use std::path::PathBuf;
 use std::sync::OnceLock;

@@ -13,13 +13,15 @@ use std::time::{Duration, Instant};
 
 use rand::{RngExt, SeedableRng};
 
-mod common;
+use crate::common::{self, crackle};
 
 /// ≈ 1 000 grains to a strain of 0.015 at 11× the paper's rate (≈ 7 700 steps, a few
 /// seconds), a checkpoint every 500 steps.
-const TINY: &str = "[sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
-    diameter_rmin = 40.0\nheight_rmin = 92.0\n\
-    [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.015\ncheckpoint_every = 500\n";
+const TINY: &str = tiny!(
+    "",
+    "\
+    [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.015\ncheckpoint_every = 500\n"
+);
 
 const TABLES: [&str; 8] = [
     "stress_strain.csv",
@@ -31,10 +33,6 @@ const TABLES: [&str; 8] = [
     "correlation.csv",
     "burst_series.csv",
 ];
-
-fn crackle() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_crackle"))
-}
 
 fn config_file(dir: &Path, text: &str) -> PathBuf {
     let path = dir.join("run.toml");

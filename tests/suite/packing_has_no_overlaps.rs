@@ -5,7 +5,7 @@
 //! height (the mean radius of the bottom and top thirds within 10 % of each other) and the
 //! contact number of the bottom and top thirds within 15 % of each other.
 
-mod common;
+use crate::common;
 
 #[test]
 fn no_overlaps_and_inside_the_cylinder() {

@@ -19,11 +19,12 @@ use std::sync::OnceLock;
 /// the load to the Hertz contacts, which stiffen as they close (a line explains that curve
 /// only to 2.2 % of its range).
 pub fn tiny_config(threads: usize) -> Config {
-    let text = "preset = \"small\"\n\
-        [sample]\nradius_ratio = 4.0\nmean_radius_rmin = 2.0\nsigma_r = 0.3\n\
-        diameter_rmin = 40.0\nheight_rmin = 92.0\n\
+    let text = tiny!(
+        "preset = \"small\"\n",
+        "\
         [bonds]\nmax_length_ratio = 0.0\n\
-        [compression]\nstrain_per_step = 5e-7\nmax_strain = 0.006\nrecord_every = 10\n";
+        [compression]\nstrain_per_step = 5e-7\nmax_strain = 0.006\nrecord_every = 10\n"
+    );
     Config::resolve(
         Some(("tiny.toml", text)),
         &Overrides {

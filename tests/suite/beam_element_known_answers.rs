@@ -25,7 +25,7 @@ use crackle::bonds::beam::{
 };
 use nalgebra::{SVector, UnitQuaternion, Vector3};
 
-mod common;
+use crate::common;
 
 const R: f64 = 1e-5;
 /// Deformation for the gradient check. The element is the energy's gradient to first order in

@@ -11,7 +11,7 @@ use crackle::telemetry::blueprint::{LAYOUTS, rbl_bytes, run_layout};
 use crackle::telemetry::entities::{BREAKS, SCENE_ROOTS};
 use crackle::telemetry::read::Recording;
 
-mod common;
+use crate::common;
 
 #[test]
 fn checked_in_blueprints_match_the_code() {
