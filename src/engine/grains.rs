@@ -5,7 +5,7 @@
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 use super::wide::wide_fn;
-use crate::integrate::gear::{GEAR_C, GEAR_C_FIRST_ORDER};
+use crate::integrate::gear::{self, GEAR_C, GEAR_C_FIRST_ORDER};
 
 type V3 = Vector3<f64>;
 
@@ -53,15 +53,12 @@ wide_fn! {
         };
         let mut moved = false;
         for i in 0..n {
-            p[i] += x1[i] + x2[i] + x3[i];
-            x1[i] += 2.0 * x2[i] + 3.0 * x3[i];
-            x2[i] += 3.0 * x3[i];
+            gear::predict(&mut p[i], &mut x1[i], &mut x2[i], &x3[i]);
             vel[i] = x1[i] / dt;
             let f = (w_old[i] + w1[i] / 2.0 + w2[i] / 3.0 + w3[i] / 4.0) * dt;
             forward[i] = f;
-            w0[i] = w_old[i] + (w1[i] + w2[i] + w3[i]);
-            w1[i] += 2.0 * w2[i] + 3.0 * w3[i];
-            w2[i] += 3.0 * w3[i];
+            w0[i] = w_old[i];
+            gear::predict(&mut w0[i], &mut w1[i], &mut w2[i], &w3[i]);
             q[i] = UnitQuaternion::from_scaled_axis(f) * q_old[i];
             rot[i] = q[i].to_rotation_matrix().into_inner();
         }
@@ -161,15 +158,13 @@ wide_fn! {
                 (f[i], tq[i])
             };
             let delta = force / m[i] * (0.5 * dt * dt) - x2[i];
-            p[i] += GEAR_C[0] * delta;
-            x1[i] += GEAR_C[1] * delta;
-            x2[i] += GEAR_C[2] * delta;
-            x3[i] += GEAR_C[3] * delta;
+            gear::correct([&mut p[i], &mut x1[i], &mut x2[i], &mut x3[i]], &GEAR_C, delta);
             let delta = torque / inertia[i] * dt - w1[i];
-            w0[i] += GEAR_C_FIRST_ORDER[0] * delta;
-            w1[i] += GEAR_C_FIRST_ORDER[1] * delta;
-            w2[i] += GEAR_C_FIRST_ORDER[2] * delta;
-            w3[i] += GEAR_C_FIRST_ORDER[3] * delta;
+            gear::correct(
+                [&mut w0[i], &mut w1[i], &mut w2[i], &mut w3[i]],
+                &GEAR_C_FIRST_ORDER,
+                delta,
+            );
             // The mean of the forward series from the start and the backward series from the
             // corrected end of the step: fourth order in Δt.
             let backward = (w0[i] - w1[i] / 2.0 + w2[i] / 3.0 - w3[i] / 4.0) * dt;

@@ -1,6 +1,33 @@
-//! Gear predictor–corrector for one body's translation (see the module above).
+//! Gear predictor–corrector (see the module above): the predictor and the corrector on the
+//! four scaled values of one quantity, which the engine applies to every grain's translation
+//! and rotation and [`GearState`] to one body's translation in the sedimentation.
 
 use nalgebra::Vector3;
+
+/// The predictor, Pascal's triangle on the scaled values `x0, x1, x2, x3` of one quantity
+/// (`x3` stays): `x0 += x1 + x2 + x3`, `x1 += 2x2 + 3x3`, `x2 += 3x3`.
+#[inline(always)]
+pub fn predict(
+    x0: &mut Vector3<f64>,
+    x1: &mut Vector3<f64>,
+    x2: &mut Vector3<f64>,
+    x3: &Vector3<f64>,
+) {
+    *x0 += *x1 + *x2 + *x3;
+    *x1 += 2.0 * *x2 + 3.0 * *x3;
+    *x2 += 3.0 * *x3;
+}
+
+/// The corrector: `x_k += c_k δ` with the weights `c` ([`GEAR_C`] or [`GEAR_C_FIRST_ORDER`])
+/// and `δ` the misfit of the predicted derivative (`Δt²/2 a − x2`, or `Δt ω̇ − y1`).
+#[inline(always)]
+pub fn correct(x: [&mut Vector3<f64>; 4], c: &[f64; 4], delta: Vector3<f64>) {
+    let [x0, x1, x2, x3] = x;
+    *x0 += c[0] * delta;
+    *x1 += c[1] * delta;
+    *x2 += c[2] * delta;
+    *x3 += c[3] * delta;
+}
 
 /// Corrector weights of the four-value Gear scheme for second-order equations.
 pub const GEAR_C: [f64; 4] = [1.0 / 6.0, 5.0 / 6.0, 1.0, 1.0 / 3.0];
@@ -36,19 +63,18 @@ impl GearState {
     /// The predictor: a Taylor step of the scaled derivatives.
     #[inline]
     pub fn predict(&mut self) {
-        self.x0 += self.x1 + self.x2 + self.x3;
-        self.x1 += 2.0 * self.x2 + 3.0 * self.x3;
-        self.x2 += 3.0 * self.x3;
+        predict(&mut self.x0, &mut self.x1, &mut self.x2, &self.x3);
     }
 
     /// The corrector, from the acceleration evaluated at the predicted state.
     #[inline]
     pub fn correct(&mut self, a_new: Vector3<f64>, dt: f64) {
         let delta = a_new * (0.5 * dt * dt) - self.x2;
-        self.x0 += GEAR_C[0] * delta;
-        self.x1 += GEAR_C[1] * delta;
-        self.x2 += GEAR_C[2] * delta;
-        self.x3 += GEAR_C[3] * delta;
+        correct(
+            [&mut self.x0, &mut self.x1, &mut self.x2, &mut self.x3],
+            &GEAR_C,
+            delta,
+        );
     }
 
     /// Changes the time step by the factor `f` (`Δt → f Δt`): the scaled derivatives scale
