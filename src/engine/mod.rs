@@ -37,6 +37,7 @@ use crate::contacts::{
     ContactList, ContactParams, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness,
     viscous_friction,
 };
+use crate::integrate::gear;
 use std::collections::HashSet;
 
 mod bodies;
@@ -574,12 +575,8 @@ impl Engine {
         let f = dt / self.dt;
         let b = &mut self.bodies;
         for i in 0..b.len() {
-            b.x1[i] *= f;
-            b.x2[i] *= f * f;
-            b.x3[i] *= f * f * f;
-            b.w1[i] *= f;
-            b.w2[i] *= f * f;
-            b.w3[i] *= f * f * f;
+            gear::rescale([&mut b.x1[i], &mut b.x2[i], &mut b.x3[i]], f);
+            gear::rescale([&mut b.w1[i], &mut b.w2[i], &mut b.w3[i]], f);
         }
         self.dt = dt;
     }

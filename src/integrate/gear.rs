@@ -18,6 +18,16 @@ pub fn predict(
     *x2 += 3.0 * *x3;
 }
 
+/// A new time step `f Δt`: the scaled derivatives `x1, x2, x3` (`Δt^k/k! d^k x/dt^k`) are
+/// multiplied by `f, f², f³`.
+#[inline(always)]
+pub fn rescale(x: [&mut Vector3<f64>; 3], f: f64) {
+    let [x1, x2, x3] = x;
+    *x1 *= f;
+    *x2 *= f * f;
+    *x3 *= f * f * f;
+}
+
 /// The corrector: `x_k += c_k δ` with the weights `c` ([`GEAR_C`] or [`GEAR_C_FIRST_ORDER`])
 /// and `δ` the misfit of the predicted derivative (`Δt²/2 a − x2`, or `Δt ω̇ − y1`).
 #[inline(always)]
@@ -80,9 +90,7 @@ impl GearState {
     /// Changes the time step by the factor `f` (`Δt → f Δt`): the scaled derivatives scale
     /// as `f^k`.
     pub fn rescale(&mut self, f: f64) {
-        self.x1 *= f;
-        self.x2 *= f * f;
-        self.x3 *= f * f * f;
+        rescale([&mut self.x1, &mut self.x2, &mut self.x3], f);
     }
 
     /// Velocity `ṙ`.
