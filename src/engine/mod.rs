@@ -849,12 +849,27 @@ impl Engine {
         if self.params.integrator == Integrator::Verlet {
             return self.step_verlet();
         }
+        let mut scratch = std::mem::take(&mut self.scratch);
+        // 1. Predict.
+        let stale = self.predict_stage(&mut scratch);
+        // 2.–3. Loads and breaking at the predicted state.
+        let breaks = self.load_stage(&scratch, stale);
+        // 4.–5. Gather and correct.
+        self.correct_stage(&scratch);
+        self.scratch = scratch;
+        self.step += 1;
+        breaks
+    }
+
+    /// Stage 1: the predictor for every grain, in parallel chunks (each grain's arithmetic
+    /// is the same whatever the thread). The state at the start of the step moves to the
+    /// scratch buffers (the corrector needs it); the predicted orientations' rotation
+    /// matrices are left in `rot`. Returns whether a grain has moved far enough to stale the
+    /// contact list, when there is one to test.
+    fn predict_stage(&mut self, scratch: &mut GearScratch) -> Option<bool> {
         let dt = self.dt;
         let simd = self.params.simd;
         let n = self.bodies.len();
-        // 1. Predict; keep the old state of what the corrector needs. Grain by grain, in
-        // parallel (each grain's arithmetic is the same whatever the thread).
-        let mut scratch = std::mem::take(&mut self.scratch);
         // The state at the start of the step moves to the scratch buffers (the corrector
         // needs it); the predictor writes the new orientations and angular velocities.
         let b = &mut self.bodies;
@@ -921,19 +936,29 @@ impl Engine {
                 },
             )
             .reduce(|| false, |a, b| a || b);
+        (!built_at.is_empty()).then_some(moved)
+    }
 
-        // 2.–3. Loads and breaking at the predicted state (whose rotation matrices the
-        // predictor left in `rot`).
+    /// Stages 2–3: the beams' and contacts' loads and the breaking, at the predicted state.
+    fn load_stage(&mut self, scratch: &GearScratch, stale: Option<bool>) -> Vec<BeamBreak> {
         let spin = std::mem::take(&mut self.bodies.w0);
         let plan = Evaluation {
             rot_ready: true,
             gather: false,
-            stale: (!built_at.is_empty()).then_some(moved),
+            stale,
         };
         let breaks = self.evaluate(&scratch.velocity, &spin, plan);
         self.bodies.w0 = spin;
+        breaks
+    }
 
-        // 4.–5. Gather and correct, chunk by chunk in one parallel pass.
+    /// Stages 4–5: each grain's loads gathered and the corrector applied, chunk by chunk in
+    /// one parallel pass.
+    fn correct_stage(&mut self, scratch: &GearScratch) {
+        let dt = self.dt;
+        let simd = self.params.simd;
+        let n = self.bodies.len();
+        let c = GRAIN_CHUNK;
         self.force.resize(n, Vector3::zeros());
         self.moment.resize(n, Vector3::zeros());
         let contacts = contact_loads(
@@ -1019,8 +1044,5 @@ impl Engine {
                     )
                 },
             );
-        self.scratch = scratch;
-        self.step += 1;
-        breaks
     }
 }
