@@ -18,8 +18,9 @@
 //!    moments when it is on; orientations turn by the mean of the forward
 //!    (from the old state) and backward (from the corrected state) integrals of `ω(t)`.
 //!
-//! Steps 1 and 4–5 are one parallel pass over the grains each (`grains.rs`), step 2 one over
-//! the beams; every pass runs over fixed chunks, each a plain loop compiled for AVX2 where the
+//! The stages are methods of the engine in `step.rs`, in this order; its settings are in
+//! `params.rs`, the state a checkpoint keeps in `state.rs`. Steps 1 and 4–5 are one parallel
+//! pass over the grains each (`grains.rs`), step 2 one over the beams (`loads.rs`); every pass runs over fixed chunks, each a plain loop compiled for AVX2 where the
 //! CPU has it (`wide.rs`), with the same bits as the baseline instructions.
 //!
 //! [`Integrator::Verlet`] replaces 1 and 5 by the half kicks and the drift of velocity Verlet.
@@ -34,8 +35,7 @@ use serde::Serialize;
 use crate::bonds::beam::{BreakThresholds, Dominant, Kernels, deformation, stored_energy};
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{
-    ContactList, ContactParams, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness,
-    viscous_friction,
+    ContactList, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness, viscous_friction,
 };
 use crate::integrate::gear;
 use std::collections::HashSet;
@@ -43,11 +43,17 @@ use std::collections::HashSet;
 mod bodies;
 mod grains;
 mod loads;
+mod params;
+mod state;
+mod step;
 pub mod timestep;
 mod wide;
 
 pub use bodies::Bodies;
 use loads::{EndLoads, beam_loads, contact_loads, dashpots, gather_chunk};
+pub use params::{DEFAULT_DT_FRACTION, DtRule, EngineParams, Integrator};
+pub use state::EngineState;
+use step::GearScratch;
 
 pub use wide::Simd;
 
@@ -67,120 +73,6 @@ pub struct BeamBreak {
     pub dominant: Dominant,
     /// Elastic energy the beam stored when it broke, J.
     pub energy_j: f64,
-}
-
-/// The dynamic state of an [`Engine`] (see [`Engine::state`]).
-#[derive(Debug, Clone, PartialEq)]
-pub struct EngineState {
-    /// Steps taken.
-    pub step: u64,
-    /// Whether the Gear derivatives have been started.
-    pub started: bool,
-    /// Contact list rebuilds so far.
-    pub contact_rebuilds: u64,
-    /// Positions, m.
-    pub pos: Vec<Vector3<f64>>,
-    /// Scaled Gear derivatives of the positions.
-    pub x1: Vec<Vector3<f64>>,
-    /// See `x1`.
-    pub x2: Vec<Vector3<f64>>,
-    /// See `x1`.
-    pub x3: Vec<Vector3<f64>>,
-    /// Orientations.
-    pub q: Vec<UnitQuaternion<f64>>,
-    /// Angular velocities, rad/s, and their scaled Gear derivatives.
-    pub w0: Vec<Vector3<f64>>,
-    /// See `w0`.
-    pub w1: Vec<Vector3<f64>>,
-    /// See `w0`.
-    pub w2: Vec<Vector3<f64>>,
-    /// See `w0`.
-    pub w3: Vec<Vector3<f64>>,
-    /// Which beams are intact.
-    pub intact: Vec<bool>,
-    /// The contact candidates with their tangential history.
-    pub contacts: crate::contacts::ContactList,
-}
-
-/// The time integrator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Integrator {
-    /// Third-order Gear predictor–corrector (Allen & Tildesley), as in the paper. Default.
-    #[default]
-    Gear,
-    /// Velocity Verlet (kick–drift–kick; orientations turned by the half-step angular
-    /// velocity), for comparison: symplectic for the translations.
-    Verlet,
-}
-
-/// The default time step as a fraction of `2/ω_max`: the one value behind both
-/// [`EngineParams::default`] and `compression.dt_fraction` (docs/performance.md, "What sets
-/// the time step", says what it buys).
-pub const DEFAULT_DT_FRACTION: f64 = 0.1;
-
-/// What the time step is a fraction of (`compression.dt_rule`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum DtRule {
-    /// `2/ω_max` with `ω_max` the fastest single beam against a fixed other end
-    /// ([`timestep::max_frequency`]): the default.
-    Beam,
-    /// `2/ω_net` with `ω_net` a bound on the highest frequency of the assembled network
-    /// ([`timestep::gershgorin_frequency`]), which sees a grain held by many beams at once.
-    Network,
-}
-
-/// Parameters of the bonded dynamics.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EngineParams {
-    /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
-    /// channel over its lightest grain (with the `network` step rule, of `2/ω_net`, the bound
-    /// on the assembled network's highest frequency). Default 0.1.
-    pub dt_fraction: f64,
-    /// What `dt_fraction` is a fraction of. Default [`DtRule::Beam`].
-    pub dt_rule: DtRule,
-    /// Damping ratio of the beam dashpots (axial and relative rotation). Default 0.
-    pub beam_damping_ratio: f64,
-    /// Whether the beam dashpots act on the relative rotation of the ends too (else on the
-    /// elongation rate only, as the paper's "added to the axial force"). Default true.
-    pub beam_damping_rotation: bool,
-    /// Kelvin–Voigt time of the beams in units of the time step: a dashpot of `k A_b` on
-    /// the elongation rate (and `(EI/l0) A_b` on the relative angular velocity, with
-    /// `beam_damping_rotation`), added to those of `beam_damping_ratio`. Default 0.
-    pub beam_viscosity_dt: f64,
-    /// Cundall's local damping `α` of the free grains: each component of a grain's force
-    /// (moment) is reduced by `α` times its magnitude against the sign of the grain's
-    /// velocity (angular velocity). Default 0.
-    pub local_damping: f64,
-    /// Breaking thresholds. Default `ε_th = 0.003`, `Θ_th = 2°`.
-    pub thresholds: BreakThresholds,
-    /// Whether beams break at all. Default true.
-    pub breaking: bool,
-    /// Damped Hertz contacts between unbonded grains; `None` (the default) for none.
-    pub contacts: Option<ContactParams>,
-    /// Time integrator. Default Gear.
-    pub integrator: Integrator,
-    /// Which instances of the hot loops run (same bits either way). Default
-    /// [`Simd::best`].
-    pub simd: Simd,
-}
-
-impl Default for EngineParams {
-    fn default() -> Self {
-        EngineParams {
-            dt_fraction: DEFAULT_DT_FRACTION,
-            dt_rule: DtRule::Beam,
-            beam_damping_ratio: 0.0,
-            beam_damping_rotation: true,
-            beam_viscosity_dt: 0.0,
-            local_damping: 0.0,
-            thresholds: BreakThresholds::default(),
-            breaking: true,
-            contacts: None,
-            integrator: Integrator::Gear,
-            simd: Simd::best(),
-        }
-    }
 }
 
 /// The bonded network in motion.
@@ -233,37 +125,6 @@ pub struct Engine {
     contact_moment: Vec<(Vector3<f64>, Vector3<f64>)>,
     /// Pairs held by an intact beam (they feel no contact force).
     bonded: HashSet<(u32, u32)>,
-}
-
-/// Per-grain buffers of a Gear step (orientation and angular velocity before the step, the
-/// forward rotation, the predicted velocities), kept so that a step allocates nothing.
-#[derive(Debug, Clone, Default)]
-struct GearScratch {
-    old_q: Vec<UnitQuaternion<f64>>,
-    old_w: Vec<Vector3<f64>>,
-    forward: Vec<Vector3<f64>>,
-    velocity: Vec<Vector3<f64>>,
-}
-
-/// What [`Engine::evaluate`] may skip because its caller did it.
-#[derive(Debug, Clone, Copy)]
-struct Evaluation {
-    /// `rot` holds the rotation matrices of the orientations evaluated at.
-    rot_ready: bool,
-    /// Gather the loads into `force` and `moment` (else the caller does).
-    gather: bool,
-    /// Whether the contact list is stale, if the caller knows.
-    stale: Option<bool>,
-}
-
-impl Default for Evaluation {
-    fn default() -> Self {
-        Evaluation {
-            rot_ready: false,
-            gather: true,
-            stale: None,
-        }
-    }
 }
 
 /// One contact's force on its first grain, its moments on the two grains, and its updated
@@ -606,86 +467,6 @@ impl Engine {
         self.bodies.x1[i] / self.dt
     }
 
-    /// The dynamic state (what a checkpoint keeps): everything that the next steps depend on
-    /// and that [`Engine::new`] does not rebuild from the bonded sample.
-    pub fn state(&self) -> EngineState {
-        let b = &self.bodies;
-        EngineState {
-            step: self.step,
-            started: self.started,
-            contact_rebuilds: self.contact_rebuilds,
-            pos: b.pos.clone(),
-            x1: b.x1.clone(),
-            x2: b.x2.clone(),
-            x3: b.x3.clone(),
-            q: b.q.clone(),
-            w0: b.w0.clone(),
-            w1: b.w1.clone(),
-            w2: b.w2.clone(),
-            w3: b.w3.clone(),
-            intact: self.net.intact.clone(),
-            contacts: self.contact_list.clone(),
-        }
-    }
-
-    /// Puts the engine (made by [`Engine::new`] for the same sample) into `state`; an error
-    /// names what does not fit.
-    pub fn restore(&mut self, state: EngineState) -> Result<(), String> {
-        let n = self.bodies.len();
-        let lens = [
-            state.pos.len(),
-            state.x1.len(),
-            state.x2.len(),
-            state.x3.len(),
-            state.q.len(),
-            state.w0.len(),
-            state.w1.len(),
-            state.w2.len(),
-            state.w3.len(),
-        ];
-        if lens.iter().any(|&l| l != n) {
-            return Err(format!("state of {lens:?} grains for a sample of {n}"));
-        }
-        if state.intact.len() != self.net.len() {
-            return Err(format!(
-                "state of {} beams for a sample of {}",
-                state.intact.len(),
-                self.net.len()
-            ));
-        }
-        let c = &state.contacts;
-        let pairs_ok = c.pairs.len() == c.history.len()
-            && c.pairs.iter().all(|&(i, j)| i < j && (j as usize) < n)
-            && (c.built_at.is_empty() || c.built_at.len() == n)
-            && (c.offsets.is_empty() || c.offsets.len() == n + 1)
-            && c.incidence
-                .iter()
-                .all(|&(k, _)| (k as usize) < c.pairs.len());
-        if !pairs_ok {
-            return Err("inconsistent contact list".into());
-        }
-        let b = &mut self.bodies;
-        b.pos = state.pos;
-        b.x1 = state.x1;
-        b.x2 = state.x2;
-        b.x3 = state.x3;
-        b.q = state.q;
-        b.w0 = state.w0;
-        b.w1 = state.w1;
-        b.w2 = state.w2;
-        b.w3 = state.w3;
-        self.net.intact = state.intact;
-        self.bonded = (0..self.net.len())
-            .filter(|&k| self.net.intact[k])
-            .map(|k| (self.net.a[k], self.net.b[k]))
-            .collect();
-        self.step = state.step;
-        self.started = state.started;
-        self.contact_rebuilds = state.contact_rebuilds;
-        self.contact_list = state.contacts;
-        Ok(())
-    }
-
     /// Number of contact candidate pairs (unbonded pairs within reach at the last build).
     pub fn contact_pairs(&self) -> usize {
         self.contact_list.pairs.len()
@@ -726,323 +507,5 @@ impl Engine {
                 stored_energy(&net.section[k], &d)
             })
             .sum()
-    }
-
-    /// One velocity-Verlet step: half kick, drift (orientations turned by the half-step
-    /// angular velocity), forces, half kick. Fixed grains keep their velocity.
-    fn step_verlet(&mut self) -> Vec<BeamBreak> {
-        let dt = self.dt;
-        let b = &mut self.bodies;
-        let n = b.len();
-        let mut v: Vec<Vector3<f64>> = (0..n).map(|i| b.x1[i] / dt).collect();
-        let mut w = b.w0.clone();
-        for i in 0..n {
-            if !b.fixed[i] {
-                v[i] += self.force[i] / b.mass[i] * (0.5 * dt);
-                w[i] += self.moment[i] / b.inertia[i] * (0.5 * dt);
-            }
-            b.pos[i] += v[i] * dt;
-            b.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.q[i];
-        }
-        let breaks = self.evaluate(&v, &w, Evaluation::default());
-        let alpha = self.params.local_damping;
-        let b = &mut self.bodies;
-        for i in 0..n {
-            if !b.fixed[i] {
-                let (f, m) = if alpha > 0.0 {
-                    (
-                        grains::damped(self.force[i], &v[i], alpha),
-                        grains::damped(self.moment[i], &w[i], alpha),
-                    )
-                } else {
-                    (self.force[i], self.moment[i])
-                };
-                v[i] += f / b.mass[i] * (0.5 * dt);
-                w[i] += m / b.inertia[i] * (0.5 * dt);
-            }
-            b.x1[i] = v[i] * dt;
-            b.w0[i] = w[i];
-        }
-        self.step += 1;
-        breaks
-    }
-
-    /// Steps 2–4 of a step at the current positions and orientations, with velocities
-    /// `velocity` and angular velocities `spin`: beam loads, breaking, contacts, and the
-    /// fixed-order gather into `force` and `moment`. Returns the beams that broke.
-    fn evaluate(
-        &mut self,
-        velocity: &[Vector3<f64>],
-        spin: &[Vector3<f64>],
-        plan: Evaluation,
-    ) -> Vec<BeamBreak> {
-        // Beam loads, one entry per beam.
-        let b = &self.bodies;
-        let over = beam_loads(
-            &self.net,
-            &self.params,
-            &self.dashpot,
-            &self.threshold_factors,
-            &self.kernels,
-            &b.pos,
-            &b.q,
-            velocity,
-            spin,
-            &mut self.rot,
-            plan.rot_ready,
-            &mut self.loads,
-        );
-
-        // Breaking: the beam is gone from this step on.
-        let mut breaks = Vec::new();
-        let mut unbonded = Vec::new();
-        for (k, dominant) in over {
-            let b = &self.bodies;
-            let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
-            let s = &self.net.section[k];
-            let d = deformation(s, &self.net.frames[k], b.pos[i], &b.q[i], b.pos[j], &b.q[j]);
-            let mid = (b.pos[i] + b.pos[j]) * 0.5;
-            breaks.push(BeamBreak {
-                step: self.step + 1,
-                beam: k as u32,
-                midpoint: [mid.x, mid.y, mid.z],
-                dominant,
-                energy_j: stored_energy(s, &d),
-            });
-            self.net.intact[k] = false;
-            self.loads[k] = EndLoads::default();
-            // The pair becomes a contact candidate from this step on.
-            let pair = (self.net.a[k], self.net.b[k]);
-            self.bonded.remove(&pair);
-            unbonded.push(pair);
-        }
-        self.contact_list.insert_pairs(&unbonded);
-        if self.params.contacts.is_some() {
-            // Contacts see the same positions as the beams (breaking moves nothing).
-            let positions = std::mem::take(&mut self.bodies.pos);
-            self.update_contacts(&positions, velocity, spin, true, plan.stale);
-            self.bodies.pos = positions;
-        }
-
-        // Gather per grain in a fixed order (unless the caller does it with its corrector).
-        if plan.gather {
-            let (mut force, mut moment) = (
-                std::mem::take(&mut self.force),
-                std::mem::take(&mut self.moment),
-            );
-            let n = self.bodies.len();
-            force.resize(n, Vector3::zeros());
-            moment.resize(n, Vector3::zeros());
-            self.gather_into(&mut force, &mut moment);
-            self.force = force;
-            self.moment = moment;
-        }
-        breaks
-    }
-
-    /// Advances one time step; returns the beams that broke in it, in beam order.
-    pub fn step(&mut self) -> Vec<BeamBreak> {
-        if !self.started {
-            self.start();
-        }
-        self.refresh_dashpots();
-        if self.params.integrator == Integrator::Verlet {
-            return self.step_verlet();
-        }
-        let mut scratch = std::mem::take(&mut self.scratch);
-        // 1. Predict.
-        let stale = self.predict_stage(&mut scratch);
-        // 2.–3. Loads and breaking at the predicted state.
-        let breaks = self.load_stage(&scratch, stale);
-        // 4.–5. Gather and correct.
-        self.correct_stage(&scratch);
-        self.scratch = scratch;
-        self.step += 1;
-        breaks
-    }
-
-    /// Stage 1: the predictor for every grain, in parallel chunks (each grain's arithmetic
-    /// is the same whatever the thread). The state at the start of the step moves to the
-    /// scratch buffers (the corrector needs it); the predicted orientations' rotation
-    /// matrices are left in `rot`. Returns whether a grain has moved far enough to stale the
-    /// contact list, when there is one to test.
-    fn predict_stage(&mut self, scratch: &mut GearScratch) -> Option<bool> {
-        let dt = self.dt;
-        let simd = self.params.simd;
-        let n = self.bodies.len();
-        // The state at the start of the step moves to the scratch buffers (the corrector
-        // needs it); the predictor writes the new orientations and angular velocities.
-        let b = &mut self.bodies;
-        scratch.old_q.resize(n, UnitQuaternion::identity());
-        scratch.old_w.resize(n, Vector3::zeros());
-        std::mem::swap(&mut b.q, &mut scratch.old_q);
-        std::mem::swap(&mut b.w0, &mut scratch.old_w);
-        scratch.forward.resize(n, Vector3::zeros());
-        scratch.velocity.resize(n, Vector3::zeros());
-        self.rot.resize(n, Matrix3::identity());
-        let c = GRAIN_CHUNK;
-        let (old_q, old_w) = (&scratch.old_q, &scratch.old_w);
-        // The contact list's staleness is tested in the same pass.
-        let cl = &self.contact_list;
-        let skin = self.params.contacts.map(|cp| cp.skin);
-        let built_at: &[Vector3<f64>] = match skin {
-            Some(_) if cl.built_at.len() == n => &cl.built_at,
-            _ => &[],
-        };
-        let reach2 = skin.map_or(0.0, ContactList::reach2);
-        let moved = (
-            (
-                b.pos.par_chunks_mut(c),
-                b.x1.par_chunks_mut(c),
-                b.x2.par_chunks_mut(c),
-                b.x3.par_chunks(c),
-                scratch.velocity.par_chunks_mut(c),
-            ),
-            b.q.par_chunks_mut(c),
-            old_q.par_chunks(c),
-            b.w0.par_chunks_mut(c),
-            old_w.par_chunks(c),
-            b.w1.par_chunks_mut(c),
-            b.w2.par_chunks_mut(c),
-            b.w3.par_chunks(c),
-            scratch.forward.par_chunks_mut(c),
-            self.rot.par_chunks_mut(c),
-        )
-            .into_par_iter()
-            .enumerate()
-            .map(
-                |(chunk, ((p, x1, x2, x3, vel), q, q_old, w0, w_old, w1, w2, w3, fwd, rot))| {
-                    grains::predict(
-                        simd,
-                        chunk * c,
-                        built_at,
-                        reach2,
-                        dt,
-                        p,
-                        x1,
-                        x2,
-                        x3,
-                        vel,
-                        q,
-                        q_old,
-                        w0,
-                        w_old,
-                        w1,
-                        w2,
-                        w3,
-                        fwd,
-                        rot,
-                    )
-                },
-            )
-            .reduce(|| false, |a, b| a || b);
-        (!built_at.is_empty()).then_some(moved)
-    }
-
-    /// Stages 2–3: the beams' and contacts' loads and the breaking, at the predicted state.
-    fn load_stage(&mut self, scratch: &GearScratch, stale: Option<bool>) -> Vec<BeamBreak> {
-        let spin = std::mem::take(&mut self.bodies.w0);
-        let plan = Evaluation {
-            rot_ready: true,
-            gather: false,
-            stale,
-        };
-        let breaks = self.evaluate(&scratch.velocity, &spin, plan);
-        self.bodies.w0 = spin;
-        breaks
-    }
-
-    /// Stages 4–5: each grain's loads gathered and the corrector applied, chunk by chunk in
-    /// one parallel pass.
-    fn correct_stage(&mut self, scratch: &GearScratch) {
-        let dt = self.dt;
-        let simd = self.params.simd;
-        let n = self.bodies.len();
-        let c = GRAIN_CHUNK;
-        self.force.resize(n, Vector3::zeros());
-        self.moment.resize(n, Vector3::zeros());
-        let contacts = contact_loads(
-            &self.params,
-            &self.contact_list,
-            &self.contact_force,
-            &self.contact_moment,
-        );
-        let (loads, offsets, incidence) = (&self.loads, &self.offsets, &self.incidence);
-        let external = &self.external_force;
-        let local_damping = self.params.local_damping;
-        let b = &mut self.bodies;
-        let (force, moment) = (&mut self.force, &mut self.moment);
-        let (old_q, old_w, forward) = (&scratch.old_q, &scratch.old_w, &scratch.forward);
-        (
-            (
-                b.pos.par_chunks_mut(c),
-                b.x1.par_chunks_mut(c),
-                b.x2.par_chunks_mut(c),
-                b.x3.par_chunks_mut(c),
-                b.fixed.par_chunks(c),
-                force.par_chunks_mut(c),
-                b.mass.par_chunks(c),
-            ),
-            (
-                b.q.par_chunks_mut(c),
-                b.w0.par_chunks_mut(c),
-                b.w1.par_chunks_mut(c),
-                b.w2.par_chunks_mut(c),
-                b.w3.par_chunks_mut(c),
-                moment.par_chunks_mut(c),
-                b.inertia.par_chunks(c),
-            ),
-            (
-                old_q.par_chunks(c),
-                old_w.par_chunks(c),
-                forward.par_chunks(c),
-            ),
-        )
-            .into_par_iter()
-            .enumerate()
-            .for_each(
-                |(
-                    chunk,
-                    (
-                        (p, x1, x2, x3, fixed, f, m),
-                        (q, w0, w1, w2, w3, tq, inertia),
-                        (q_old, w_old, fwd),
-                    ),
-                )| {
-                    gather_chunk(
-                        simd,
-                        chunk * c,
-                        f,
-                        tq,
-                        external,
-                        loads,
-                        offsets,
-                        incidence,
-                        contacts,
-                    );
-                    grains::correct(
-                        simd,
-                        dt,
-                        local_damping,
-                        p,
-                        x1,
-                        x2,
-                        x3,
-                        fixed,
-                        f,
-                        m,
-                        q,
-                        w0,
-                        w1,
-                        w2,
-                        w3,
-                        tq,
-                        inertia,
-                        q_old,
-                        w_old,
-                        fwd,
-                    )
-                },
-            );
     }
 }
