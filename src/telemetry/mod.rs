@@ -196,9 +196,9 @@ impl Telemetry {
         )
     }
 
-    /// Closes the open burst: its breaks stay visible as one entity, its centre joins the
-    /// burst centres, its size the size series; a full window logs its statistics.
-    /// Logs a burst the grouper has just closed.
+    /// Logs a burst the grouper has just closed: its breaks stay visible as one entity, its
+    /// centre joins the burst centres, its size the size series; a full window logs its
+    /// statistics.
     fn close_burst(&mut self, run: &Compression, burst: Burst) -> Result<(), TelemetryError> {
         self.set_time_at(run, burst.last_step);
         let record = BurstRecord::from(&burst);
