@@ -31,7 +31,7 @@ fn main() -> anyhow::Result<()> {
     println!(
         "{} grains, {} beams, dt = {:.3e} s",
         packing.len(),
-        compression.engine.net.len(),
+        compression.engine.net().len(),
         compression.engine.dt()
     );
 

@@ -24,14 +24,14 @@ fn axial(dt_fraction: f64) -> (f64, f64, f64) {
     let k = net.section[0].axial_stiffness();
     let mut bodies = Bodies::at_rest(&pos, &rad, 3000.0);
     bodies.fixed[0] = true;
-    bodies.pos[1].x += 1e-7;
+    bodies.motion.pos[1].x += 1e-7;
     let params = EngineParams {
         breaking: false,
         dt_fraction,
         ..EngineParams::default()
     };
     let mut e = Engine::new(bodies, net, params);
-    let omega = (k / e.bodies.mass[1]).sqrt();
+    let omega = (k / e.bodies().mass[1]).sqrt();
     // Turning points: where the velocity changes sign.
     let mut turns: Vec<(f64, f64)> = Vec::new();
     let mut last = e.velocity(1).x;
@@ -39,7 +39,10 @@ fn axial(dt_fraction: f64) -> (f64, f64, f64) {
         e.step();
         let v = e.velocity(1).x;
         if v.signum() != last.signum() && v != 0.0 {
-            turns.push((step as f64 * e.dt(), (e.bodies.pos[1].x - 2.0 * r).abs()));
+            turns.push((
+                step as f64 * e.dt(),
+                (e.bodies().motion.pos[1].x - 2.0 * r).abs(),
+            ));
             if turns.len() == 41 {
                 break;
             }
@@ -72,9 +75,9 @@ fn cluster_drift(packing: &crackle::sample::Packing, dt_fraction: f64) -> f64 {
         let c = (i as f64 * 1.618).cos();
         e.set_velocity(i, Vector3::new(s, c, s * c) * v0);
     }
-    let total_m: f64 = e.bodies.mass.iter().sum();
+    let total_m: f64 = e.bodies().mass.iter().sum();
     let p: Vector3<f64> = (0..pos.len())
-        .map(|i| e.velocity(i) * e.bodies.mass[i])
+        .map(|i| e.velocity(i) * e.bodies().mass[i])
         .sum();
     for i in 0..pos.len() {
         let v = e.velocity(i) - p / total_m;

@@ -13,7 +13,7 @@ use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 use crate::bonds::beam::Dominant;
 use crate::compression::{CompressionState, StressPoint};
 use crate::contacts::ContactList;
-use crate::engine::{BeamBreak, EngineState};
+use crate::engine::{BeamBreak, EngineState, Motion};
 use crate::sample::Packing;
 
 /// The magic bytes a checkpoint starts with.
@@ -179,17 +179,18 @@ pub fn encode(c: &Checkpoint) -> Vec<u8> {
     w.u64(e.step);
     w.u8(e.started as u8);
     w.u64(e.contact_rebuilds);
-    for v in [&e.pos, &e.x1, &e.x2, &e.x3] {
+    let m = &e.motion;
+    for v in [&m.pos, &m.x1, &m.x2, &m.x3] {
         w.vec3s(v);
     }
-    w.len(e.q.len());
-    for q in &e.q {
+    w.len(m.q.len());
+    for q in &m.q {
         let q = q.quaternion();
         for x in [q.w, q.i, q.j, q.k] {
             w.f64(x);
         }
     }
-    for v in [&e.w0, &e.w1, &e.w2, &e.w3] {
+    for v in [&m.w0, &m.w1, &m.w2, &m.w3] {
         w.vec3s(v);
     }
     w.len(e.intact.len());
@@ -362,15 +363,17 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
                 step,
                 started,
                 contact_rebuilds,
-                pos,
-                x1,
-                x2,
-                x3,
-                q,
-                w0,
-                w1,
-                w2,
-                w3,
+                motion: Motion {
+                    pos,
+                    x1,
+                    x2,
+                    x3,
+                    q,
+                    w0,
+                    w1,
+                    w2,
+                    w3,
+                },
                 intact,
                 contacts: ContactList {
                     pairs,

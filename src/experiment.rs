@@ -295,12 +295,12 @@ pub fn analyze(
         config.bursts.tc_steps
     };
     let bursts = group_bursts(&record.breaks, tc_steps, e.dt(), |n| c.strain_at(n));
-    let frags = fragments(&e.net, &e.bodies.mass, &c.initial_positions);
+    let frags = fragments(e.net(), &e.bodies().mass, &c.initial_positions);
     let band = damage_band(
         &frags,
         &c.initial_positions,
-        &e.bodies.mass,
-        &e.bodies.radius,
+        &e.bodies().mass,
+        &e.bodies().radius,
     );
     let frac = |n: usize, of: usize| {
         if of == 0 {
@@ -314,13 +314,13 @@ pub fn analyze(
         .iter()
         .map(|x| {
             let k = x.beam as usize;
-            (e.net.a[k] as usize, e.net.b[k] as usize)
+            (e.net().a[k] as usize, e.net().b[k] as usize)
         })
         .collect();
     let band_summary = BandSummary::of(
         band.as_ref(),
         &c.initial_positions,
-        &e.bodies.mass,
+        &e.bodies().mass,
         &broken_pairs,
     );
     let largest = bursts.iter().max_by_key(|b| (b.size, usize::MAX - b.id));
@@ -342,7 +342,7 @@ pub fn analyze(
     let stats = crackling_stats(
         &records,
         &masses,
-        &stats_params(config, e.net.len(), c.diameter_m),
+        &stats_params(config, e.net().len(), c.diameter_m),
     );
     let last = record.curve.last().copied();
     let summary = Summary {
@@ -350,7 +350,7 @@ pub fn analyze(
         seed: config.seed,
         preset: config.preset.name(),
         particles: packing.len(),
-        beams: e.net.len(),
+        beams: e.net().len(),
         bottom_layer_particles: c.bottom.len(),
         top_layer_particles: c.top.len(),
         steps: e.steps(),
@@ -372,7 +372,7 @@ pub fn analyze(
         peak_stress_pa: reading.peak_stress_pa,
         youngs_modulus_pa: reading.youngs_modulus_pa,
         broken_beams: record.breaks.len(),
-        final_damage: frac(record.breaks.len(), e.net.len()),
+        final_damage: frac(record.breaks.len(), e.net().len()),
         stretching_breaks: record
             .breaks
             .iter()
@@ -405,7 +405,7 @@ pub fn analyze(
         largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),
         second_fragment_mass_fraction: frags.list.get(1).map_or(0.0, |f| f.mass_fraction),
         largest_fragment_bridge_beams: crate::analysis::fragments::bridge_beams(
-            &e.net,
+            e.net(),
             &frags.of_grain,
             0,
             &c.top,

@@ -313,10 +313,10 @@ pub struct ImplicitCheck {
 impl ImplicitCheck {
     /// Solves the network of `c` and predicts its first break.
     pub fn new(c: &Compression, fraction: f64) -> Result<Self, Error> {
-        let thresholds = &c.engine.params.thresholds;
+        let thresholds = &c.engine.params().thresholds;
         let unit = solve_compression(c, thresholds.strain)?;
         let predicted =
-            predicted_first_break_with(&c.engine.net, &c.initial_positions, &unit, |b| {
+            predicted_first_break_with(c.engine.net(), &c.initial_positions, &unit, |b| {
                 c.engine.beam_thresholds(b)
             });
         let check_strain = fraction * predicted.map_or(thresholds.strain, |p| p.0);
@@ -349,7 +349,7 @@ impl ImplicitCheck {
 /// Solves the clamped network of a compression set up but not yet run.
 pub fn solve_compression(c: &Compression, strain: f64) -> Result<ElasticSolution, Error> {
     solve_clamped(
-        &c.engine.net,
+        c.engine.net(),
         &c.initial_positions,
         &c.roles,
         c.height_m,
@@ -527,7 +527,8 @@ impl Observer for ExplicitProbe<'_> {
         if self.at_check.is_none() && run.strain() >= self.check_strain {
             let u = run
                 .engine
-                .bodies
+                .bodies()
+                .motion
                 .pos
                 .iter()
                 .zip(&run.initial_positions)

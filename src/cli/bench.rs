@@ -104,10 +104,10 @@ pub fn run(args: BenchArgs) -> Result<()> {
             };
             let mut run = crackle::experiment::prepare(&packing, &config)?;
             if args.no_avx2 {
-                run.engine.params.simd = crackle::engine::Simd::baseline();
+                run.engine.set_simd(crackle::engine::Simd::baseline());
             }
-            let avx2 = run.engine.params.simd.avx2();
-            let beams = run.engine.net.len();
+            let avx2 = run.engine.params().simd.avx2();
+            let beams = run.engine.net().len();
             for _ in 0..20 {
                 run.step();
             }

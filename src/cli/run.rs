@@ -378,7 +378,7 @@ pub(super) fn compress(
         eprintln!(
             "{label}: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
             packing.len(),
-            compression.engine.net.len(),
+            compression.engine.net().len(),
             compression.engine.dt(),
             compression.v0
         );

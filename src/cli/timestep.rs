@@ -30,11 +30,11 @@ pub fn run(args: TimestepArgs) -> Result<()> {
     };
     let c = crackle::experiment::prepare(&packing, &config)?;
     let e = &c.engine;
-    let limits = channel_limits(&e.bodies, &e.net);
+    let limits = channel_limits(e.bodies(), e.net());
     // The per-beam limit the step is set from, and the bound on the assembled network's.
     let (omega_beam, omega_net) = (
-        max_frequency(&e.bodies, &e.net),
-        gershgorin_frequency(&e.bodies, &e.net),
+        max_frequency(e.bodies(), e.net()),
+        gershgorin_frequency(e.bodies(), e.net()),
     );
     let dt = e.dt();
     let per_step = config.compression.strain_per_step;
@@ -45,7 +45,7 @@ pub fn run(args: TimestepArgs) -> Result<()> {
             serde_json::to_string_pretty(&serde_json::json!({
                 "preset": config.preset.name(),
                 "particles": packing.len(),
-                "beams": e.net.len(),
+                "beams": e.net().len(),
                 "dt_fraction": config.compression.dt_fraction,
                 "dt_rule": config.compression.dt_rule,
                 "dt_s": dt,
@@ -68,7 +68,7 @@ pub fn run(args: TimestepArgs) -> Result<()> {
         "timestep ({}): {} grains, {} beams; dt = {:.4e} s = {} × {rule}",
         config.preset.name(),
         packing.len(),
-        e.net.len(),
+        e.net().len(),
         dt,
         config.compression.dt_fraction
     )?;

@@ -298,16 +298,14 @@ impl Compression {
             engine.set_threshold_factors(weibull_factors(beams, b.weibull_shape, config.seed));
         }
         let dt = engine.dt();
-        if let Some(cp) = engine.params.contacts.as_mut() {
-            cp.damping = c.contact_damping_dt * dt;
-        }
+        engine.set_contact_damping(c.contact_damping_dt * dt);
         let height_m = z_hi - z_lo;
         let v0 = c.strain_per_step * height_m / dt;
         let wave_speed = (m.beam_youngs_modulus_pa / m.density_kg_m3).sqrt();
         let ramp_steps = (c.ramp_transits * height_m / wave_speed / dt).round() as u64;
         for (i, role) in roles.iter().enumerate() {
             if *role != Role::Free {
-                engine.bodies.fixed[i] = true;
+                engine.set_fixed(i, true);
             }
         }
         let top_z0 = top
@@ -317,7 +315,7 @@ impl Compression {
             / top.len() as f64;
         let top_sliding_mass = c
             .top_layer_slides
-            .then(|| top.iter().map(|&i| engine.bodies.mass[i as usize]).sum());
+            .then(|| top.iter().map(|&i| engine.bodies().mass[i as usize]).sum());
         Ok(Compression {
             initial_positions: packing.positions.clone(),
             engine,
@@ -376,8 +374,13 @@ impl Compression {
     /// The top layer's mean height now minus at the start, over `H0`: the strain measured
     /// from the positions (equal to [`Compression::strain`] to round-off).
     pub fn measured_strain(&self) -> f64 {
-        let b = &self.engine.bodies;
-        let z = self.top.iter().map(|&i| b.pos[i as usize].z).sum::<f64>() / self.top.len() as f64;
+        let b = self.engine.bodies();
+        let z = self
+            .top
+            .iter()
+            .map(|&i| b.motion.pos[i as usize].z)
+            .sum::<f64>()
+            / self.top.len() as f64;
         (self.top_z0 - z) / self.height_m
     }
 
@@ -397,7 +400,7 @@ impl Compression {
 
     /// Fraction of the beams broken.
     pub fn damage(&self) -> f64 {
-        self.broken as f64 / self.engine.net.len().max(1) as f64
+        self.broken as f64 / self.engine.net().len().max(1) as f64
     }
 
     /// The vertical force the sample exerts on the top layer after the last step, N.
@@ -405,19 +408,19 @@ impl Compression {
         // Summed in grain order: the same bits for any thread count.
         self.top
             .iter()
-            .map(|&i| self.engine.force[i as usize].z)
+            .map(|&i| self.engine.forces()[i as usize].z)
             .sum()
     }
 
     /// Kinetic energy of the free grains, J.
     pub fn kinetic_energy(&self) -> f64 {
-        let b = &self.engine.bodies;
+        let b = self.engine.bodies();
         let dt = self.engine.dt();
         (0..b.len())
             .filter(|&i| self.roles[i] == Role::Free)
             .map(|i| {
-                0.5 * b.mass[i] * (b.x1[i] / dt).norm_squared()
-                    + 0.5 * b.inertia[i] * b.w0[i].norm_squared()
+                0.5 * b.mass[i] * (b.motion.x1[i] / dt).norm_squared()
+                    + 0.5 * b.inertia[i] * b.motion.w0[i].norm_squared()
             })
             .sum()
     }
@@ -451,11 +454,12 @@ impl Compression {
         // go once the stress has fallen below that fraction of the peak, so that the failure
         // itself runs dynamically. A function of the state alone: a resumed run does the same.
         let (alpha, cutoff) = self.local_damping;
-        self.engine.params.local_damping = if cutoff == 0.0 || self.stress >= cutoff * self.peak.0 {
-            alpha
-        } else {
-            0.0
-        };
+        self.engine
+            .set_local_damping(if cutoff == 0.0 || self.stress >= cutoff * self.peak.0 {
+                alpha
+            } else {
+                0.0
+            });
         let breaks = self.engine.step();
         self.broken += breaks.len();
         if let Some(mass) = self.top_sliding_mass {
@@ -479,7 +483,7 @@ impl Compression {
     /// a checkpoint keeps it and a resumed run goes on bit for bit.
     fn slide_top_layer(&mut self, mass: f64, v: f64) {
         let (fx, fy) = self.top.iter().fold((0.0, 0.0), |(fx, fy), &i| {
-            let f = self.engine.force[i as usize];
+            let f = self.engine.forces()[i as usize];
             (fx + f.x, fy + f.y)
         });
         let dt = self.engine.dt();
@@ -493,9 +497,10 @@ impl Compression {
     /// A diagnostic of a blow-up seen as `what`: the first grain with a non-finite position
     /// or velocity, else the fastest.
     fn diagnose(&self, what: &str) -> Divergence {
-        let b = &self.engine.bodies;
+        let b = self.engine.bodies();
         let bad = (0..b.len()).find(|&i| {
-            !(b.pos[i].iter().all(|x| x.is_finite()) && b.x1[i].iter().all(|x| x.is_finite()))
+            !(b.motion.pos[i].iter().all(|x| x.is_finite())
+                && b.motion.x1[i].iter().all(|x| x.is_finite()))
         });
         let (particle, what) = match bad {
             Some(i) => (
@@ -504,7 +509,7 @@ impl Compression {
             ),
             None => {
                 let fastest = (0..b.len())
-                    .max_by(|&i, &j| b.x1[i].norm().total_cmp(&b.x1[j].norm()))
+                    .max_by(|&i, &j| b.motion.x1[i].norm().total_cmp(&b.motion.x1[j].norm()))
                     .unwrap_or(0);
                 (fastest, what.to_string())
             }
@@ -528,11 +533,12 @@ impl Compression {
         if self.divergence.is_some() {
             return;
         }
-        let b = &self.engine.bodies;
+        let b = self.engine.bodies();
         let finite = b
+            .motion
             .pos
             .iter()
-            .zip(&b.x1)
+            .zip(&b.motion.x1)
             .all(|(p, v)| p.iter().chain(v.iter()).all(|x| x.is_finite()));
         if !finite {
             self.divergence = Some(self.diagnose("non-finite positions or velocities"));

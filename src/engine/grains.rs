@@ -4,6 +4,7 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
+use super::bodies::MotionChunk;
 use super::wide::wide_fn;
 use crate::integrate::gear::{self, GEAR_C, GEAR_C_FIRST_ORDER};
 
@@ -25,26 +26,18 @@ wide_fn! {
         built_at: &[V3],
         reach2: f64,
         dt: f64,
-        p: &mut [V3],
-        x1: &mut [V3],
-        x2: &mut [V3],
-        x3: &[V3],
+        m: MotionChunk<'_>,
         vel: &mut [V3],
-        q: &mut [UnitQuaternion<f64>],
         q_old: &[UnitQuaternion<f64>],
-        w0: &mut [V3],
         w_old: &[V3],
-        w1: &mut [V3],
-        w2: &mut [V3],
-        w3: &[V3],
         forward: &mut [V3],
         rot: &mut [Matrix3<f64>],
     ) -> bool {
         // Every slice cut to the chunk's length, so that the loop carries no bounds checks.
-        let n = p.len();
-        let (x1, x2, x3, vel) = (&mut x1[..n], &mut x2[..n], &x3[..n], &mut vel[..n]);
-        let (q, q_old, w0, w_old) = (&mut q[..n], &q_old[..n], &mut w0[..n], &w_old[..n]);
-        let (w1, w2, w3) = (&mut w1[..n], &mut w2[..n], &w3[..n]);
+        let n = m.pos.len();
+        let (p, x1, x2, x3, vel) = (m.pos, &mut m.x1[..n], &mut m.x2[..n], &m.x3[..n], &mut vel[..n]);
+        let (q, q_old, w0, w_old) = (&mut m.q[..n], &q_old[..n], &mut m.w0[..n], &w_old[..n]);
+        let (w1, w2, w3) = (&mut m.w1[..n], &mut m.w2[..n], &m.w3[..n]);
         let (forward, rot) = (&mut forward[..n], &mut rot[..n]);
         let built_at = if built_at.is_empty() {
             built_at
@@ -110,29 +103,22 @@ wide_fn! {
         simd: Simd,
         dt: f64,
         local_damping: f64,
-        p: &mut [V3],
-        x1: &mut [V3],
-        x2: &mut [V3],
-        x3: &mut [V3],
+        mo: MotionChunk<'_>,
         fixed: &[bool],
-        f: &[V3],
         m: &[f64],
-        q: &mut [UnitQuaternion<f64>],
-        w0: &mut [V3],
-        w1: &mut [V3],
-        w2: &mut [V3],
-        w3: &mut [V3],
-        tq: &[V3],
         inertia: &[f64],
+        f: &[V3],
+        tq: &[V3],
         q_old: &[UnitQuaternion<f64>],
         w_old: &[V3],
         forward: &[V3],
     ) {
         // Every slice cut to the chunk's length, so that the loop carries no bounds checks.
-        let n = p.len();
-        let (x1, x2, x3, fixed, f, m) =
-            (&mut x1[..n], &mut x2[..n], &mut x3[..n], &fixed[..n], &f[..n], &m[..n]);
-        let (q, w0, w1, w2, w3) = (&mut q[..n], &mut w0[..n], &mut w1[..n], &mut w2[..n], &mut w3[..n]);
+        let n = mo.pos.len();
+        let (p, x1, x2, x3) = (mo.pos, &mut mo.x1[..n], &mut mo.x2[..n], &mut mo.x3[..n]);
+        let (fixed, f, m) = (&fixed[..n], &f[..n], &m[..n]);
+        let (q, w0, w1, w2, w3) =
+            (&mut mo.q[..n], &mut mo.w0[..n], &mut mo.w1[..n], &mut mo.w2[..n], &mut mo.w3[..n]);
         let (tq, inertia, q_old, w_old, forward) =
             (&tq[..n], &inertia[..n], &q_old[..n], &w_old[..n], &forward[..n]);
         for i in 0..n {

@@ -49,7 +49,7 @@ mod step;
 pub mod timestep;
 mod wide;
 
-pub use bodies::Bodies;
+pub use bodies::{Bodies, Motion};
 use loads::{EndLoads, beam_loads, contact_loads, dashpots, gather_chunk};
 pub use params::{DEFAULT_DT_FRACTION, DtRule, EngineParams, Integrator};
 pub use state::EngineState;
@@ -75,25 +75,27 @@ pub struct BeamBreak {
     pub energy_j: f64,
 }
 
-/// The bonded network in motion.
+/// The bonded network in motion. Its fields are private: it caches what it derives from
+/// them (the time step's Gear scaling, the dashpots, the kernels, the bonded pairs), and
+/// the setters below keep those caches true.
 #[derive(Debug, Clone)]
 pub struct Engine {
     /// Grains.
-    pub bodies: Bodies,
+    bodies: Bodies,
     /// Beams.
-    pub net: BeamNetwork,
+    net: BeamNetwork,
     /// Parameters.
-    pub params: EngineParams,
+    params: EngineParams,
     /// Time step, s (private: changing it must rescale the Gear derivatives, [`Engine::set_dt`]).
     dt: f64,
     /// Steps taken.
     step: u64,
     /// External force on each grain (gravity, loads), N.
-    pub external_force: Vec<Vector3<f64>>,
+    external_force: Vec<Vector3<f64>>,
     /// Force each grain felt in the last step (beams + external), N.
-    pub force: Vec<Vector3<f64>>,
+    force: Vec<Vector3<f64>>,
     /// Moment each grain felt in the last step, N·m.
-    pub moment: Vec<Vector3<f64>>,
+    moment: Vec<Vector3<f64>>,
     loads: Vec<EndLoads>,
     /// Dashpot coefficients of each beam (see [`dashpots`]), for the settings `dashpot_key`.
     dashpot: Vec<[f64; 2]>,
@@ -320,13 +322,13 @@ impl Engine {
         let dt = self.dt;
         let b = &self.bodies;
         let n = b.len();
-        let vel: Vec<Vector3<f64>> = b.x1.iter().map(|x| x / dt).collect();
-        let w = b.w0.clone();
+        let vel: Vec<Vector3<f64>> = b.motion.x1.iter().map(|x| x / dt).collect();
+        let w = b.motion.w0.clone();
         let accelerations = |engine: &mut Engine, shift: f64| {
             let b = &engine.bodies;
-            let pos: Vec<Vector3<f64>> = (0..n).map(|i| b.pos[i] + vel[i] * shift).collect();
+            let pos: Vec<Vector3<f64>> = (0..n).map(|i| b.motion.pos[i] + vel[i] * shift).collect();
             let q: Vec<UnitQuaternion<f64>> = (0..n)
-                .map(|i| UnitQuaternion::from_scaled_axis(w[i] * shift) * b.q[i])
+                .map(|i| UnitQuaternion::from_scaled_axis(w[i] * shift) * b.motion.q[i])
                 .collect();
             beam_loads(
                 &engine.net,
@@ -362,11 +364,11 @@ impl Engine {
             }
             let jerk = (ap[i] - am[i]) / (2.0 * dt);
             let alpha_dot = (alp[i] - alm[i]) / (2.0 * dt);
-            b.x2[i] = a0[i] * (0.5 * dt * dt);
-            b.x3[i] = jerk * (dt * dt * dt / 6.0);
-            b.w1[i] = al0[i] * dt;
-            b.w2[i] = alpha_dot * (0.5 * dt * dt);
-            b.w3[i] = Vector3::zeros();
+            b.motion.x2[i] = a0[i] * (0.5 * dt * dt);
+            b.motion.x3[i] = jerk * (dt * dt * dt / 6.0);
+            b.motion.w1[i] = al0[i] * dt;
+            b.motion.w2[i] = alpha_dot * (0.5 * dt * dt);
+            b.motion.w3[i] = Vector3::zeros();
         }
         self.started = true;
     }
@@ -421,6 +423,71 @@ impl Engine {
         engine
     }
 
+    /// The grains: their fixed properties and their motion.
+    pub fn bodies(&self) -> &Bodies {
+        &self.bodies
+    }
+
+    /// The grains' positions, orientations and their Gear derivatives.
+    pub fn motion(&self) -> &Motion {
+        &self.bodies.motion
+    }
+
+    /// The beams, with which are intact.
+    pub fn net(&self) -> &BeamNetwork {
+        &self.net
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &EngineParams {
+        &self.params
+    }
+
+    /// The force each grain felt in the last step (beams, contacts and external), N.
+    pub fn forces(&self) -> &[Vector3<f64>] {
+        &self.force
+    }
+
+    /// The moment each grain felt in the last step, N·m.
+    pub fn moments(&self) -> &[Vector3<f64>] {
+        &self.moment
+    }
+
+    /// Makes grain `i`'s motion prescribed (it keeps its velocity; the forces on it are
+    /// recorded but not applied) or free again.
+    pub fn set_fixed(&mut self, i: usize, fixed: bool) {
+        self.bodies.fixed[i] = fixed;
+    }
+
+    /// Moves grain `i` to `p` (m); the integrator restarts from the new state.
+    pub fn set_position(&mut self, i: usize, p: Vector3<f64>) {
+        self.bodies.motion.pos[i] = p;
+        self.started = false;
+    }
+
+    /// The external force on grain `i` (gravity, a load), N, from the next step on.
+    pub fn set_external_force(&mut self, i: usize, f: Vector3<f64>) {
+        self.external_force[i] = f;
+    }
+
+    /// Which instances of the hot loops run (the same bits either way).
+    pub fn set_simd(&mut self, simd: Simd) {
+        self.params.simd = simd;
+    }
+
+    /// Cundall's local damping `α` from the next step on (0: none).
+    pub fn set_local_damping(&mut self, alpha: f64) {
+        self.params.local_damping = alpha;
+    }
+
+    /// The contacts' viscoelastic constant `A` (s) from the next step on; nothing without
+    /// contacts.
+    pub fn set_contact_damping(&mut self, a: f64) {
+        if let Some(cp) = self.params.contacts.as_mut() {
+            cp.damping = a;
+        }
+    }
+
     /// The time step, s.
     pub fn dt(&self) -> f64 {
         self.dt
@@ -436,15 +503,29 @@ impl Engine {
         let f = dt / self.dt;
         let b = &mut self.bodies;
         for i in 0..b.len() {
-            gear::rescale([&mut b.x1[i], &mut b.x2[i], &mut b.x3[i]], f);
-            gear::rescale([&mut b.w1[i], &mut b.w2[i], &mut b.w3[i]], f);
+            gear::rescale(
+                [
+                    &mut b.motion.x1[i],
+                    &mut b.motion.x2[i],
+                    &mut b.motion.x3[i],
+                ],
+                f,
+            );
+            gear::rescale(
+                [
+                    &mut b.motion.w1[i],
+                    &mut b.motion.w2[i],
+                    &mut b.motion.w3[i],
+                ],
+                f,
+            );
         }
         self.dt = dt;
     }
 
     /// Sets the velocity of grain `i` (m/s).
     pub fn set_velocity(&mut self, i: usize, v: Vector3<f64>) {
-        self.bodies.x1[i] = v * self.dt;
+        self.bodies.motion.x1[i] = v * self.dt;
         self.started = false;
     }
 
@@ -453,18 +534,18 @@ impl Engine {
     /// [`Engine::set_velocity`].
     pub fn set_prescribed_velocity(&mut self, i: usize, v: Vector3<f64>) {
         debug_assert!(self.bodies.fixed[i], "grain {i} is not fixed");
-        self.bodies.x1[i] = v * self.dt;
+        self.bodies.motion.x1[i] = v * self.dt;
     }
 
     /// Sets the angular velocity of grain `i` (rad/s).
     pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
-        self.bodies.w0[i] = w;
+        self.bodies.motion.w0[i] = w;
         self.started = false;
     }
 
     /// Velocity of grain `i`, m/s.
     pub fn velocity(&self, i: usize) -> Vector3<f64> {
-        self.bodies.x1[i] / self.dt
+        self.bodies.motion.x1[i] / self.dt
     }
 
     /// Number of contact candidate pairs (unbonded pairs within reach at the last build).
@@ -483,7 +564,7 @@ impl Engine {
         (0..b.len())
             .map(|i| {
                 0.5 * b.mass[i] * self.velocity(i).norm_squared()
-                    + 0.5 * b.inertia[i] * b.w0[i].norm_squared()
+                    + 0.5 * b.inertia[i] * b.motion.w0[i].norm_squared()
             })
             .sum()
     }
@@ -499,10 +580,10 @@ impl Engine {
                 let d = deformation(
                     &net.section[k],
                     &net.frames[k],
-                    b.pos[i],
-                    &b.q[i],
-                    b.pos[j],
-                    &b.q[j],
+                    b.motion.pos[i],
+                    &b.motion.q[i],
+                    b.motion.pos[j],
+                    &b.motion.q[j],
                 );
                 stored_energy(&net.section[k], &d)
             })

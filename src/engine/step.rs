@@ -47,15 +47,15 @@ impl Engine {
         let dt = self.dt;
         let b = &mut self.bodies;
         let n = b.len();
-        let mut v: Vec<Vector3<f64>> = (0..n).map(|i| b.x1[i] / dt).collect();
-        let mut w = b.w0.clone();
+        let mut v: Vec<Vector3<f64>> = (0..n).map(|i| b.motion.x1[i] / dt).collect();
+        let mut w = b.motion.w0.clone();
         for i in 0..n {
             if !b.fixed[i] {
                 v[i] += self.force[i] / b.mass[i] * (0.5 * dt);
                 w[i] += self.moment[i] / b.inertia[i] * (0.5 * dt);
             }
-            b.pos[i] += v[i] * dt;
-            b.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.q[i];
+            b.motion.pos[i] += v[i] * dt;
+            b.motion.q[i] = UnitQuaternion::from_scaled_axis(w[i] * dt) * b.motion.q[i];
         }
         let breaks = self.evaluate(&v, &w, Evaluation::default());
         let alpha = self.params.local_damping;
@@ -73,8 +73,8 @@ impl Engine {
                 v[i] += f / b.mass[i] * (0.5 * dt);
                 w[i] += m / b.inertia[i] * (0.5 * dt);
             }
-            b.x1[i] = v[i] * dt;
-            b.w0[i] = w[i];
+            b.motion.x1[i] = v[i] * dt;
+            b.motion.w0[i] = w[i];
         }
         self.step += 1;
         breaks
@@ -97,8 +97,8 @@ impl Engine {
             &self.dashpot,
             &self.threshold_factors,
             &self.kernels,
-            &b.pos,
-            &b.q,
+            &b.motion.pos,
+            &b.motion.q,
             velocity,
             spin,
             &mut self.rot,
@@ -113,8 +113,15 @@ impl Engine {
             let b = &self.bodies;
             let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
             let s = &self.net.section[k];
-            let d = deformation(s, &self.net.frames[k], b.pos[i], &b.q[i], b.pos[j], &b.q[j]);
-            let mid = (b.pos[i] + b.pos[j]) * 0.5;
+            let d = deformation(
+                s,
+                &self.net.frames[k],
+                b.motion.pos[i],
+                &b.motion.q[i],
+                b.motion.pos[j],
+                &b.motion.q[j],
+            );
+            let mid = (b.motion.pos[i] + b.motion.pos[j]) * 0.5;
             breaks.push(BeamBreak {
                 step: self.step + 1,
                 beam: k as u32,
@@ -132,9 +139,9 @@ impl Engine {
         self.contact_list.insert_pairs(&unbonded);
         if self.params.contacts.is_some() {
             // Contacts see the same positions as the beams (breaking moves nothing).
-            let positions = std::mem::take(&mut self.bodies.pos);
+            let positions = std::mem::take(&mut self.bodies.motion.pos);
             self.update_contacts(&positions, velocity, spin, true, plan.stale);
-            self.bodies.pos = positions;
+            self.bodies.motion.pos = positions;
         }
 
         // Gather per grain in a fixed order (unless the caller does it with its corrector).
@@ -188,8 +195,8 @@ impl Engine {
         let b = &mut self.bodies;
         scratch.old_q.resize(n, UnitQuaternion::identity());
         scratch.old_w.resize(n, Vector3::zeros());
-        std::mem::swap(&mut b.q, &mut scratch.old_q);
-        std::mem::swap(&mut b.w0, &mut scratch.old_w);
+        std::mem::swap(&mut b.motion.q, &mut scratch.old_q);
+        std::mem::swap(&mut b.motion.w0, &mut scratch.old_w);
         scratch.forward.resize(n, Vector3::zeros());
         scratch.velocity.resize(n, Vector3::zeros());
         self.rot.resize(n, Matrix3::identity());
@@ -204,64 +211,35 @@ impl Engine {
         };
         let reach2 = skin.map_or(0.0, ContactList::reach2);
         let moved = (
-            (
-                b.pos.par_chunks_mut(c),
-                b.x1.par_chunks_mut(c),
-                b.x2.par_chunks_mut(c),
-                b.x3.par_chunks(c),
-                scratch.velocity.par_chunks_mut(c),
-            ),
-            b.q.par_chunks_mut(c),
+            b.motion.par_chunks_mut(c),
+            scratch.velocity.par_chunks_mut(c),
             old_q.par_chunks(c),
-            b.w0.par_chunks_mut(c),
             old_w.par_chunks(c),
-            b.w1.par_chunks_mut(c),
-            b.w2.par_chunks_mut(c),
-            b.w3.par_chunks(c),
             scratch.forward.par_chunks_mut(c),
             self.rot.par_chunks_mut(c),
         )
             .into_par_iter()
             .enumerate()
-            .map(
-                |(chunk, ((p, x1, x2, x3, vel), q, q_old, w0, w_old, w1, w2, w3, fwd, rot))| {
-                    grains::predict(
-                        simd,
-                        chunk * c,
-                        built_at,
-                        reach2,
-                        dt,
-                        p,
-                        x1,
-                        x2,
-                        x3,
-                        vel,
-                        q,
-                        q_old,
-                        w0,
-                        w_old,
-                        w1,
-                        w2,
-                        w3,
-                        fwd,
-                        rot,
-                    )
-                },
-            )
+            .map(|(chunk, (m, vel, q_old, w_old, fwd, rot))| {
+                let first = chunk * c;
+                grains::predict(
+                    simd, first, built_at, reach2, dt, m, vel, q_old, w_old, fwd, rot,
+                )
+            })
             .reduce(|| false, |a, b| a || b);
         (!built_at.is_empty()).then_some(moved)
     }
 
     /// Stages 2–3: the beams' and contacts' loads and the breaking, at the predicted state.
     fn load_stage(&mut self, scratch: &GearScratch, stale: Option<bool>) -> Vec<BeamBreak> {
-        let spin = std::mem::take(&mut self.bodies.w0);
+        let spin = std::mem::take(&mut self.bodies.motion.w0);
         let plan = Evaluation {
             rot_ready: true,
             gather: false,
             stale,
         };
         let breaks = self.evaluate(&scratch.velocity, &spin, plan);
-        self.bodies.w0 = spin;
+        self.bodies.motion.w0 = spin;
         breaks
     }
 
@@ -287,24 +265,13 @@ impl Engine {
         let (force, moment) = (&mut self.force, &mut self.moment);
         let (old_q, old_w, forward) = (&scratch.old_q, &scratch.old_w, &scratch.forward);
         (
+            b.motion.par_chunks_mut(c),
             (
-                b.pos.par_chunks_mut(c),
-                b.x1.par_chunks_mut(c),
-                b.x2.par_chunks_mut(c),
-                b.x3.par_chunks_mut(c),
                 b.fixed.par_chunks(c),
-                force.par_chunks_mut(c),
                 b.mass.par_chunks(c),
-            ),
-            (
-                b.q.par_chunks_mut(c),
-                b.w0.par_chunks_mut(c),
-                b.w1.par_chunks_mut(c),
-                b.w2.par_chunks_mut(c),
-                b.w3.par_chunks_mut(c),
-                moment.par_chunks_mut(c),
                 b.inertia.par_chunks(c),
             ),
+            (force.par_chunks_mut(c), moment.par_chunks_mut(c)),
             (
                 old_q.par_chunks(c),
                 old_w.par_chunks(c),
@@ -314,43 +281,21 @@ impl Engine {
             .into_par_iter()
             .enumerate()
             .for_each(
-                |(
-                    chunk,
-                    (
-                        (p, x1, x2, x3, fixed, f, m),
-                        (q, w0, w1, w2, w3, tq, inertia),
-                        (q_old, w_old, fwd),
-                    ),
-                )| {
+                |(chunk, (m, (fixed, mass, inertia), (f, tq), (q_old, w_old, fwd)))| {
+                    let first = chunk * c;
                     gather_chunk(
-                        simd,
-                        chunk * c,
-                        f,
-                        tq,
-                        external,
-                        loads,
-                        offsets,
-                        incidence,
-                        contacts,
+                        simd, first, f, tq, external, loads, offsets, incidence, contacts,
                     );
                     grains::correct(
                         simd,
                         dt,
                         local_damping,
-                        p,
-                        x1,
-                        x2,
-                        x3,
-                        fixed,
-                        f,
                         m,
-                        q,
-                        w0,
-                        w1,
-                        w2,
-                        w3,
-                        tq,
+                        fixed,
+                        mass,
                         inertia,
+                        f,
+                        tq,
                         q_old,
                         w_old,
                         fwd,

@@ -63,7 +63,7 @@ pub fn gershgorin_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
             continue;
         }
         let (a, b) = (net.a[k] as usize, net.b[k] as usize);
-        let axis = (bodies.pos[b] - bodies.pos[a]).normalize();
+        let axis = (bodies.motion.pos[b] - bodies.motion.pos[a]).normalize();
         let ke = stiffness_matrix(&net.section[k], &axis);
         let root = |g: usize, dof: usize| {
             if dof < 3 {

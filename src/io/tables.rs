@@ -46,7 +46,7 @@ pub fn breaks_csv(
     run: &crate::experiment::RunResult,
     compression: &crate::compression::Compression,
 ) -> String {
-    let net = &compression.engine.net;
+    let net = &compression.engine.net();
     let dt = compression.engine.dt();
     let breaks = &run.record.breaks;
     let mut burst_of = vec![0usize; breaks.len()];
@@ -118,7 +118,7 @@ pub fn grains_csv(
 ) -> String {
     use crate::compression::Role;
     let p = &compression.initial_positions;
-    let r = &compression.engine.bodies.radius;
+    let r = &compression.engine.bodies().radius;
     let mut s = String::with_capacity(p.len() * 90);
     s.push_str(GRAINS_HEADER);
     s.push('\n');

@@ -233,7 +233,7 @@ impl Telemetry {
                 .with_level(rerun::TextLogLevel::WARN),
             )?;
         }
-        let n = run.engine.bodies.len() as f64;
+        let n = run.engine.bodies().len() as f64;
         let colours: Vec<rerun::Color> = result
             .fragments
             .of_grain
@@ -256,7 +256,7 @@ impl Telemetry {
         self.rec.log(
             entities::REASSEMBLED,
             &rerun::Points3D::new(pos)
-                .with_radii(run.engine.bodies.radius.iter().map(|&r| r as f32))
+                .with_radii(run.engine.bodies().radius.iter().map(|&r| r as f32))
                 .with_colors(colours),
         )?;
         // Fig. 4's band: the two largest fragments alone (red, blue), at the same positions.
@@ -273,7 +273,7 @@ impl Telemetry {
                 .collect();
             let radii: Vec<f32> = grains
                 .iter()
-                .map(|&i| run.engine.bodies.radius[i] as f32)
+                .map(|&i| run.engine.bodies().radius[i] as f32)
                 .collect();
             (pos, radii, colour)
         };

@@ -119,7 +119,7 @@ impl Telemetry {
         frames: u64,
         config: &Config,
     ) -> Result<Self, TelemetryError> {
-        let b = &run.engine.bodies;
+        let b = &run.engine.bodies();
         let colours: Vec<rerun::Color> = run
             .roles
             .iter()
@@ -144,7 +144,7 @@ impl Telemetry {
             writer_stuck: false,
             frame_every: (total_steps / frames.max(1)).max(1),
             grouper: BurstGrouper::new(config.bursts.tc_steps, run.engine.dt()),
-            params: stats_params(config, run.engine.net.len(), run.diameter_m),
+            params: stats_params(config, run.engine.net().len(), run.diameter_m),
             max_strain,
             closed: Vec::new(),
             centres: Vec::new(),
@@ -162,7 +162,7 @@ impl Telemetry {
             &rerun::TextLog::new(format!(
                 "start: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
                 b.len(),
-                run.engine.net.len(),
+                run.engine.net().len(),
                 run.engine.dt(),
                 run.v0
             )),
@@ -278,7 +278,8 @@ impl Telemetry {
     fn log_particles(&self, run: &Compression) -> Result<(), TelemetryError> {
         let pos = run
             .engine
-            .bodies
+            .bodies()
+            .motion
             .pos
             .iter()
             .map(|p| [p.x as f32, p.y as f32, p.z as f32]);

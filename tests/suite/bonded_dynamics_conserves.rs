@@ -43,8 +43,8 @@ fn cluster(params: EngineParams, seed: u64) -> Engine {
             ) * v0
         })
         .collect();
-    let total_m: f64 = e.bodies.mass.iter().sum();
-    let p: Vector3<f64> = (0..n).map(|i| v[i] * e.bodies.mass[i]).sum();
+    let total_m: f64 = e.bodies().mass.iter().sum();
+    let p: Vector3<f64> = (0..n).map(|i| v[i] * e.bodies().mass[i]).sum();
     for vi in &mut v {
         *vi -= p / total_m;
     }
@@ -55,18 +55,25 @@ fn cluster(params: EngineParams, seed: u64) -> Engine {
 }
 
 fn momenta(e: &Engine) -> (Vector3<f64>, Vector3<f64>, f64, f64) {
-    let b = &e.bodies;
+    let b = &e.bodies();
     let n = b.len();
     let total_m: f64 = b.mass.iter().sum();
-    let c: Vector3<f64> = (0..n).map(|i| b.pos[i] * b.mass[i]).sum::<Vector3<f64>>() / total_m;
+    let c: Vector3<f64> = (0..n)
+        .map(|i| b.motion.pos[i] * b.mass[i])
+        .sum::<Vector3<f64>>()
+        / total_m;
     let p: Vector3<f64> = (0..n).map(|i| e.velocity(i) * b.mass[i]).sum();
     let l: Vector3<f64> = (0..n)
-        .map(|i| (b.pos[i] - c).cross(&(e.velocity(i) * b.mass[i])) + b.w0[i] * b.inertia[i])
+        .map(|i| {
+            (b.motion.pos[i] - c).cross(&(e.velocity(i) * b.mass[i]))
+                + b.motion.w0[i] * b.inertia[i]
+        })
         .sum();
     let p_scale: f64 = (0..n).map(|i| e.velocity(i).norm() * b.mass[i]).sum();
     let l_scale: f64 = (0..n)
         .map(|i| {
-            (b.pos[i] - c).norm() * e.velocity(i).norm() * b.mass[i] + b.w0[i].norm() * b.inertia[i]
+            (b.motion.pos[i] - c).norm() * e.velocity(i).norm() * b.mass[i]
+                + b.motion.w0[i].norm() * b.inertia[i]
         })
         .sum();
     (p, l, p_scale, l_scale)
@@ -126,10 +133,10 @@ fn undamped_cluster(integrator: Integrator) {
 #[test]
 fn rigid_spin_feels_no_beam_force() {
     let mut e = cluster(EngineParams::default(), 2);
-    let n = e.bodies.len();
-    let total_m: f64 = e.bodies.mass.iter().sum();
+    let n = e.bodies().len();
+    let total_m: f64 = e.bodies().mass.iter().sum();
     let c: Vector3<f64> = (0..n)
-        .map(|i| e.bodies.pos[i] * e.bodies.mass[i])
+        .map(|i| e.bodies().motion.pos[i] * e.bodies().mass[i])
         .sum::<Vector3<f64>>()
         / total_m;
     // 200 rad/s: over the run the cluster turns by ≈ 1e-3 rad. Beams that resisted rotation
@@ -137,7 +144,7 @@ fn rigid_spin_feels_no_beam_force() {
     // element stores is the centrifugal stretch, ≈ (m ω² r)²/k per beam, ≈ 1e-9 of it.
     let omega = Vector3::new(0.3, -0.5, 0.8).normalize() * 200.0;
     for i in 0..n {
-        let v = omega.cross(&(e.bodies.pos[i] - c));
+        let v = omega.cross(&(e.bodies().motion.pos[i] - c));
         e.set_velocity(i, v);
         e.set_angular_velocity(i, omega);
     }
@@ -163,7 +170,8 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
         net,
         EngineParams::default(),
     );
-    e.bodies.fixed = vec![true, true];
+    e.set_fixed(0, true);
+    e.set_fixed(1, true);
     let l0 = 2.0 * r;
     // Pull so that the strain threshold falls half-way between two steps: step n has
     // ε = n v Δt / l0, and ε_th l0 / (v Δt) = 40.5.
@@ -177,7 +185,7 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
             assert_eq!(b.beam, 0);
             assert_eq!(b.dominant, crackle::bonds::beam::Dominant::Stretching);
             // The stored energy is that of the stretched beam: ½ k Δl².
-            let s = &e.net.section[0];
+            let s = &e.net().section[0];
             let dl = 41.0 * v * e.dt();
             let want = 0.5 * s.axial_stiffness() * dl * dl;
             assert!(
@@ -193,9 +201,9 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
         Some(41),
         "must break at the first step with ε > ε_th"
     );
-    assert!(!e.net.intact[0]);
+    assert!(!e.net().intact[0]);
     e.step();
-    assert!(e.force[1].norm() == 0.0, "a broken beam exerts nothing");
+    assert!(e.forces()[1].norm() == 0.0, "a broken beam exerts nothing");
 }
 
 /// A cluster kicked hard enough to break beams, stepped 500 times on `threads` threads; the
@@ -221,7 +229,7 @@ fn kicked_trajectory_with(
     pool.install(|| {
         let mut e = cluster(params, 3);
         // Strong enough to break some beams.
-        for i in 0..e.bodies.len() {
+        for i in 0..e.bodies().len() {
             let v = e.velocity(i) * 200.0;
             e.set_velocity(i, v);
         }
@@ -230,7 +238,8 @@ fn kicked_trajectory_with(
             breaks.extend(e.step());
         }
         let bits: Vec<u64> = e
-            .bodies
+            .bodies()
+            .motion
             .pos
             .iter()
             .flat_map(|p| [p.x, p.y, p.z])
@@ -301,8 +310,8 @@ fn cantilever(integrator: Integrator) {
         integrator,
         ..EngineParams::default()
     };
-    let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);
-    e.bodies.fixed[0] = true;
+    let mut bodies = Bodies::at_rest(&pos, &rad, 3000.0);
+    bodies.fixed[0] = true;
 
     // Static deflection under a small tip load, from the linear stiffness matrix.
     let kf = common::clamped_chain_stiffness(&section, n);
@@ -315,18 +324,19 @@ fn cantilever(integrator: Integrator) {
     let u = kf.clone().lu().solve(&f).unwrap();
     for g in 1..=n {
         let o = 6 * (g - 1);
-        e.bodies.pos[g] += Vector3::new(u[o], u[o + 1], u[o + 2]);
-        e.bodies.q[g] =
+        bodies.motion.pos[g] += Vector3::new(u[o], u[o + 1], u[o + 2]);
+        bodies.motion.q[g] =
             nalgebra::UnitQuaternion::from_scaled_axis(Vector3::new(u[o + 3], u[o + 4], u[o + 5]));
     }
+    let mut e = Engine::new(bodies, net, params);
 
     // The chain's own first mode: M^{-1/2} K M^{-1/2} with lumped masses and inertias.
     let mass: Vec<f64> = (0..free)
         .map(|d| {
             if d % 6 < 3 {
-                e.bodies.mass[1]
+                e.bodies().mass[1]
             } else {
-                e.bodies.inertia[1]
+                e.bodies().inertia[1]
             }
         })
         .collect();
@@ -339,14 +349,14 @@ fn cantilever(integrator: Integrator) {
         .cloned()
         .fold(f64::INFINITY, f64::min);
     let f_chain = omega2.sqrt() / (2.0 * std::f64::consts::PI);
-    let mu = e.bodies.mass[1] / l0;
+    let mu = e.bodies().mass[1] / l0;
     let f1 = 1.8751f64.powi(2) / (2.0 * std::f64::consts::PI) * (ei / (mu * length.powi(4))).sqrt();
     let steps = (3.5 / f1 / e.dt()) as usize;
     let mut crossings = Vec::new();
-    let mut prev = e.bodies.pos[n].y;
+    let mut prev = e.bodies().motion.pos[n].y;
     for s in 0..steps {
         e.step();
-        let y = e.bodies.pos[n].y;
+        let y = e.bodies().motion.pos[n].y;
         if prev < 0.0 && y >= 0.0 {
             // Upward zero crossing, interpolated within the step.
             crossings.push((s as f64 + prev / (prev - y)) * e.dt());
@@ -377,7 +387,7 @@ fn axial_oscillator(params: EngineParams, x0: f64) -> (Engine, f64) {
     let k = net.section[0].axial_stiffness();
     let mut bodies = Bodies::at_rest(&pos, &rad, 3000.0);
     bodies.fixed[0] = true;
-    bodies.pos[1].x += x0;
+    bodies.motion.pos[1].x += x0;
     (Engine::new(bodies, net, params), k)
 }
 
@@ -391,7 +401,7 @@ fn turning_points(e: &mut Engine, steps: usize) -> Vec<f64> {
         e.step();
         let v = e.velocity(1).x;
         if v.signum() != last_v.signum() && v != 0.0 {
-            peaks.push((e.bodies.pos[1].x - eq).abs());
+            peaks.push((e.bodies().motion.pos[1].x - eq).abs());
         }
         last_v = v;
     }
@@ -437,7 +447,7 @@ fn beam_viscosity_damps_as_kelvin_voigt() {
         ..EngineParams::default()
     };
     let (mut e, k) = axial_oscillator(params, 1e-7);
-    let omega = (k / e.bodies.mass[1]).sqrt();
+    let omega = (k / e.bodies().mass[1]).sqrt();
     let zeta = 0.5 * omega * a_dt * e.dt();
     assert!(zeta > 0.01 && zeta < 0.2, "ζ = {zeta}");
     let peaks = turning_points(&mut e, 20_000);

@@ -54,7 +54,7 @@ fn run_with(threads: usize, simd: crackle::engine::Simd) -> RunResult {
     pool.install(|| {
         let packing = tiny_packing();
         let mut c = prepare(packing, &config).unwrap();
-        c.engine.params.simd = simd;
+        c.engine.set_simd(simd);
         let record = c.run(&mut crackle::progress::Silent, &mut NoObserver);
         // The strain of the ramp-then-constant loading, in closed form, is where the top
         // layer actually is.
@@ -257,7 +257,8 @@ fn local_damping_lets_go_below_its_cutoff() {
         match let_go {
             None if below => let_go = Some(step),
             None => assert_eq!(
-                a.engine.bodies.pos, b.engine.bodies.pos,
+                a.engine.motion().pos,
+                b.engine.motion().pos,
                 "step {step}: damped alike while σ ≥ f σ_c"
             ),
             Some(_) => {}
@@ -269,7 +270,8 @@ fn local_damping_lets_go_below_its_cutoff() {
     let s = let_go.expect("the stress fell below 0.95 σ_c");
     assert!(s > 100, "not at the start ({s})");
     assert_ne!(
-        a.engine.bodies.pos, b.engine.bodies.pos,
+        a.engine.motion().pos,
+        b.engine.motion().pos,
         "undamped after step {s}"
     );
     assert!(
@@ -306,14 +308,14 @@ fn a_sliding_top_layer_conserves_the_lateral_momentum() {
         let momentum = |c: &crackle::compression::Compression| -> f64 {
             above
                 .iter()
-                .map(|&i| c.engine.bodies.mass[i] * c.engine.velocity(i).x)
+                .map(|&i| c.engine.bodies().mass[i] * c.engine.velocity(i).x)
                 .sum()
         };
         let p0 = momentum(&c);
         let top_mass: f64 = c
             .top
             .iter()
-            .map(|&i| c.engine.bodies.mass[i as usize])
+            .map(|&i| c.engine.bodies().mass[i as usize])
             .sum();
         let mut impulse = 0.0;
         for _ in 0..steps {
@@ -322,7 +324,7 @@ fn a_sliding_top_layer_conserves_the_lateral_momentum() {
             impulse -= c
                 .bottom
                 .iter()
-                .map(|&i| c.engine.force[i as usize].x)
+                .map(|&i| c.engine.forces()[i as usize].x)
                 .sum::<f64>()
                 * c.engine.dt();
         }
@@ -374,8 +376,8 @@ fn a_sliding_top_layer_resumes_bit_for_bit() {
         a.engine.velocity(top).xy().norm() > 0.0,
         "the layer has moved sideways"
     );
-    assert_eq!(a.engine.bodies.pos, b.engine.bodies.pos);
-    assert_eq!(a.engine.bodies.x1, b.engine.bodies.x1);
+    assert_eq!(a.engine.motion().pos, b.engine.motion().pos);
+    assert_eq!(a.engine.motion().x1, b.engine.motion().x1);
 }
 
 /// `compression.rotational_inertia_scaling`: the finest grains' moments of inertia are raised
@@ -391,7 +393,7 @@ fn rotational_inertia_scaling_lengthens_the_step_and_keeps_the_elastic_response(
     scaled.compression.rotational_inertia_scaling = true;
     let mut a = prepare(tiny_packing(), &plain).unwrap();
     let mut b = prepare(tiny_packing(), &scaled).unwrap();
-    let limits = channel_limits(&a.engine.bodies, &a.engine.net);
+    let limits = channel_limits(a.engine.bodies(), a.engine.net());
     let omega = |name: &str| limits.iter().find(|l| l.channel == name).unwrap().omega_max;
     let translation = omega("axial").max(omega("shear"));
     let expected = (omega("rotation") / translation).max(1.0);
@@ -404,8 +406,8 @@ fn rotational_inertia_scaling_lengthens_the_step_and_keeps_the_elastic_response(
         (ratio - expected).abs() < 1e-9 * expected,
         "step grew by {ratio}, the limits say {expected}"
     );
-    assert_eq!(a.engine.bodies.mass, b.engine.bodies.mass);
-    let (ia, ib) = (&a.engine.bodies.inertia, &b.engine.bodies.inertia);
+    assert_eq!(a.engine.bodies().mass, b.engine.bodies().mass);
+    let (ia, ib) = (&a.engine.bodies().inertia, &b.engine.bodies().inertia);
     assert!(ia.iter().zip(ib).all(|(x, y)| y >= x), "no inertia lowered");
     assert!(ia.iter().zip(ib).any(|(x, y)| y > x), "some inertia raised");
     // The same strain per step: both reach ε = 0.002 (before the first break) on the same step.

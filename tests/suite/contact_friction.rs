@@ -36,20 +36,21 @@ fn dragged(friction: f64) -> Vec<Sample> {
     };
     let net = BeamNetwork::from_edges(&pos, &rad, &[], 6e9, 0.2);
     let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);
-    e.bodies.fixed = vec![true, true];
+    e.set_fixed(0, true);
+    e.set_fixed(1, true);
     e.set_dt(1e-9);
     let v = 1e-3 * R / (400.0 * e.dt()); // slides 1e-3 R in 400 steps
     e.set_velocity(1, Vector3::new(0.0, v, 0.0));
     let mut out = Vec::new();
     for step in 1..=2000 {
         e.step();
-        let d = e.bodies.pos[1] - e.bodies.pos[0];
+        let d = e.bodies().motion.pos[1] - e.bodies().motion.pos[0];
         let n = d.normalize();
-        let f = e.force[1];
+        let f = e.forces()[1];
         let f_t = f - n * n.dot(&f);
         let xi = 2.0 * R - d.norm();
         let slide = step as f64 * v * e.dt();
-        out.push((slide, xi, n.dot(&f), f_t, n, e.moment[1]));
+        out.push((slide, xi, n.dot(&f), f_t, n, e.moments()[1]));
     }
     out
 }
@@ -147,15 +148,16 @@ fn rolling_resistance_is_capped_and_ignores_twist() {
         };
         let net = BeamNetwork::from_edges(&pos, &rad, &[], 6e9, 0.2);
         let mut e = Engine::new(Bodies::at_rest(&pos, &rad, 3000.0), net, params);
-        e.bodies.fixed = vec![true, true];
+        e.set_fixed(0, true);
+        e.set_fixed(1, true);
         e.set_dt(1e-9);
         e.set_angular_velocity(1, w);
         e.step();
         (
-            e.moment[0],
-            e.moment[1],
-            e.force[1].x,
-            e.bodies.inertia[1],
+            e.moments()[0],
+            e.moments()[1],
+            e.forces()[1].x,
+            e.bodies().inertia[1],
             e.dt(),
         )
     };

@@ -38,13 +38,14 @@ fn impact(v0: f64, a: f64) -> (f64, f64, f64) {
         ..EngineParams::default()
     };
     let mut e = Engine::new(Bodies::at_rest(&pos, &rad, RHO), net, params);
-    let m_star = 0.5 * e.bodies.mass[0];
+    let m_star = 0.5 * e.bodies().mass[0];
     let e_star = E / (2.0 * (1.0 - NU * NU));
     let t_hertz = 2.87 * (m_star * m_star / (0.5 * R * e_star * e_star * v0)).powf(0.2);
     e.set_dt(t_hertz / 2000.0);
     e.set_velocity(0, Vector3::new(0.5 * v0, 0.0, 0.0));
     e.set_velocity(1, Vector3::new(-0.5 * v0, 0.0, 0.0));
-    let overlap = |e: &Engine| 2.0 * R - (e.bodies.pos[1] - e.bodies.pos[0]).norm();
+    let overlap =
+        |e: &Engine| 2.0 * R - (e.bodies().motion.pos[1] - e.bodies().motion.pos[0]).norm();
     let (mut start, mut end, mut max_xi) = (None, None, 0.0f64);
     let mut prev = overlap(&e);
     for s in 0..20_000 {

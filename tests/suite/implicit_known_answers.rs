@@ -255,7 +255,7 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
     let c = crackle::experiment::prepare(packing, config).unwrap();
     let strain = 1.0e-4;
     let sol = crackle::implicit::solve_compression(&c, strain).unwrap();
-    let net = &c.engine.net;
+    let net = &c.engine.net();
     let n = packing.len();
     assert!(sol.dofs > 0 && sol.dofs <= 6 * n);
     // Residual force and torque on every grain: Σ over its beams of K_e u_e.
