@@ -3,26 +3,24 @@
 //! with the same bits as if it had never stopped. Bytes in, bytes out: the file is the
 //! command line's business.
 //!
-//! Layout (little endian): the magic `CRACKLE-CHECKPOINT\n`, the format version (u32), then
-//! length-prefixed sections, and an FNV-1a 64 checksum of everything before it. A file of
-//! another format version, a truncated or altered one, is refused with a message that says
-//! which.
+//! Layout: the magic `CRACKLE-CHECKPOINT\n`, the format version (u32, little endian), the
+//! [`Checkpoint`] in postcard's serde format (floats as their little-endian bits, so that a
+//! run resumes to the same bits), and a CRC-32 of everything before it (u32, little endian).
+//! A file of another format version, a truncated or altered one, is refused with a message
+//! that says which.
 
-use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+use serde::{Deserialize, Serialize};
 
-use crate::bonds::beam::Dominant;
-use crate::compression::{CompressionState, StressPoint};
-use crate::contacts::ContactList;
-use crate::engine::{BeamBreak, EngineState, Motion};
+use crate::compression::CompressionState;
 use crate::sample::Packing;
 
 /// The magic bytes a checkpoint starts with.
 pub const MAGIC: &[u8] = b"CRACKLE-CHECKPOINT\n";
 /// The format version this crackle writes and reads.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// Everything a run needs to continue.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Checkpoint {
     /// crackle's version that wrote it.
     pub crackle_version: String,
@@ -51,201 +49,16 @@ pub enum CheckpointError {
     Corrupt(String),
 }
 
-fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
-
-struct Writer(Vec<u8>);
-
-impl Writer {
-    fn u8(&mut self, v: u8) {
-        self.0.push(v);
-    }
-    fn u32(&mut self, v: u32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u64(&mut self, v: u64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.0.extend_from_slice(&v.to_bits().to_le_bytes());
-    }
-    fn len(&mut self, n: usize) {
-        self.u64(n as u64);
-    }
-    fn str(&mut self, s: &str) {
-        self.len(s.len());
-        self.0.extend_from_slice(s.as_bytes());
-    }
-    fn vec3s(&mut self, v: &[Vector3<f64>]) {
-        self.len(v.len());
-        for x in v {
-            self.f64(x.x);
-            self.f64(x.y);
-            self.f64(x.z);
-        }
-    }
-    fn f64s(&mut self, v: &[f64]) {
-        self.len(v.len());
-        for &x in v {
-            self.f64(x);
-        }
-    }
-}
-
-struct Reader<'a> {
-    bytes: &'a [u8],
-    at: usize,
-}
-
-impl Reader<'_> {
-    fn take(&mut self, n: usize) -> Result<&[u8], CheckpointError> {
-        let end = self
-            .at
-            .checked_add(n)
-            .filter(|&e| e <= self.bytes.len())
-            .ok_or_else(|| {
-                CheckpointError::Corrupt(format!("ends at byte {}", self.bytes.len()))
-            })?;
-        let s = &self.bytes[self.at..end];
-        self.at = end;
-        Ok(s)
-    }
-    fn u8(&mut self) -> Result<u8, CheckpointError> {
-        Ok(self.take(1)?[0])
-    }
-    fn u32(&mut self) -> Result<u32, CheckpointError> {
-        Ok(u32::from_le_bytes(
-            self.take(4)?.try_into().expect("4 bytes"),
-        ))
-    }
-    fn u64(&mut self) -> Result<u64, CheckpointError> {
-        Ok(u64::from_le_bytes(
-            self.take(8)?.try_into().expect("8 bytes"),
-        ))
-    }
-    fn f64(&mut self) -> Result<f64, CheckpointError> {
-        Ok(f64::from_bits(self.u64()?))
-    }
-    /// A count of items of `item_bytes` each, checked against what is left (so that a
-    /// corrupt length cannot ask for terabytes).
-    fn len(&mut self, item_bytes: usize) -> Result<usize, CheckpointError> {
-        let n = self.u64()?;
-        let left = (self.bytes.len() - self.at) as u64;
-        if n.saturating_mul(item_bytes.max(1) as u64) > left {
-            return Err(CheckpointError::Corrupt(format!(
-                "a section of {n} items does not fit in the {left} bytes left"
-            )));
-        }
-        Ok(n as usize)
-    }
-    fn str(&mut self) -> Result<String, CheckpointError> {
-        let n = self.len(1)?;
-        String::from_utf8(self.take(n)?.to_vec())
-            .map_err(|_| CheckpointError::Corrupt("text that is not UTF-8".into()))
-    }
-    fn vec3s(&mut self) -> Result<Vec<Vector3<f64>>, CheckpointError> {
-        let n = self.len(24)?;
-        (0..n)
-            .map(|_| Ok(Vector3::new(self.f64()?, self.f64()?, self.f64()?)))
-            .collect()
-    }
-    fn f64s(&mut self) -> Result<Vec<f64>, CheckpointError> {
-        let n = self.len(8)?;
-        (0..n).map(|_| self.f64()).collect()
-    }
-}
-
 /// The checkpoint as bytes.
 pub fn encode(c: &Checkpoint) -> Vec<u8> {
-    let mut w = Writer(Vec::new());
-    w.0.extend_from_slice(MAGIC);
-    w.u32(VERSION);
-    w.str(&c.crackle_version);
-    w.str(&c.config_toml);
-    let p = &c.packing;
-    w.vec3s(&p.positions);
-    w.f64s(&p.radii);
-    w.f64(p.diameter_m);
-    w.f64(p.height_m);
-    w.f64(p.r_min_m);
-    let s = &c.state;
-    let e = &s.engine;
-    w.u64(e.step);
-    w.u8(e.started as u8);
-    w.u64(e.contact_rebuilds);
-    let m = &e.motion;
-    for v in [&m.pos, &m.x1, &m.x2, &m.x3] {
-        w.vec3s(v);
-    }
-    w.len(m.q.len());
-    for q in &m.q {
-        let q = q.quaternion();
-        for x in [q.w, q.i, q.j, q.k] {
-            w.f64(x);
-        }
-    }
-    for v in [&m.w0, &m.w1, &m.w2, &m.w3] {
-        w.vec3s(v);
-    }
-    w.len(e.intact.len());
-    for &b in &e.intact {
-        w.u8(b as u8);
-    }
-    let cl = &e.contacts;
-    w.len(cl.pairs.len());
-    for &(i, j) in &cl.pairs {
-        w.u32(i);
-        w.u32(j);
-    }
-    w.vec3s(&cl.built_at);
-    w.len(cl.offsets.len());
-    for &o in &cl.offsets {
-        w.u64(o as u64);
-    }
-    w.len(cl.incidence.len());
-    for &(k, first) in &cl.incidence {
-        w.u32(k);
-        w.u8(first as u8);
-    }
-    w.vec3s(&cl.history);
-    w.u64(s.broken as u64);
-    w.f64(s.peak.0);
-    w.u64(s.peak.1);
-    w.f64(s.stress);
-    w.f64(s.work_in);
-    w.len(s.curve.len());
-    for p in &s.curve {
-        w.u64(p.step);
-        w.f64(p.time_s);
-        w.f64(p.strain);
-        w.f64(p.stress_pa);
-        w.f64(p.damage);
-        w.u64(p.broken_beams as u64);
-        w.f64(p.kinetic_energy_j);
-        w.u64(p.contact_pairs as u64);
-    }
-    w.len(s.breaks.len());
-    for b in &s.breaks {
-        w.u64(b.step);
-        w.u32(b.beam);
-        for x in b.midpoint {
-            w.f64(x);
-        }
-        w.u8(match b.dominant {
-            Dominant::Stretching => 0,
-            Dominant::Bending => 1,
-        });
-        w.f64(b.energy_j);
-    }
-    let sum = fnv1a(&w.0);
-    w.u64(sum);
-    w.0
+    let mut bytes = MAGIC.to_vec();
+    bytes.extend_from_slice(&VERSION.to_le_bytes());
+    // Serializing plain data into a growing buffer has no failure mode.
+    let bytes = postcard::to_extend(c, bytes).expect("a checkpoint serializes");
+    let sum = crc32fast::hash(&bytes);
+    let mut bytes = bytes;
+    bytes.extend_from_slice(&sum.to_le_bytes());
+    bytes
 }
 
 /// Reads a checkpoint back.
@@ -253,142 +66,138 @@ pub fn decode(bytes: &[u8]) -> Result<Checkpoint, CheckpointError> {
     if !bytes.starts_with(MAGIC) {
         return Err(CheckpointError::NotACheckpoint);
     }
-    let mut r = Reader {
-        bytes,
-        at: MAGIC.len(),
-    };
-    let found = r.u32()?;
+    let header = MAGIC.len() + 4;
+    let found = bytes
+        .get(MAGIC.len()..header)
+        .map(|v| u32::from_le_bytes(v.try_into().expect("4 bytes")))
+        .ok_or_else(|| CheckpointError::Corrupt("too short".into()))?;
     if found != VERSION {
         return Err(CheckpointError::Version { found });
     }
-    if bytes.len() < MAGIC.len() + 12 {
+    if bytes.len() < header + 4 {
         return Err(CheckpointError::Corrupt("too short".into()));
     }
-    let body = &bytes[..bytes.len() - 8];
-    let stored = u64::from_le_bytes(bytes[bytes.len() - 8..].try_into().expect("8 bytes"));
-    if fnv1a(body) != stored {
+    let (body, sum) = bytes.split_at(bytes.len() - 4);
+    if crc32fast::hash(body) != u32::from_le_bytes(sum.try_into().expect("4 bytes")) {
         return Err(CheckpointError::Corrupt("checksum mismatch".into()));
     }
-    let mut r = Reader {
-        bytes: body,
-        at: MAGIC.len() + 4,
-    };
-    let crackle_version = r.str()?;
-    let config_toml = r.str()?;
-    let packing = Packing {
-        positions: r.vec3s()?,
-        radii: r.f64s()?,
-        diameter_m: r.f64()?,
-        height_m: r.f64()?,
-        r_min_m: r.f64()?,
-    };
-    let step = r.u64()?;
-    let started = r.u8()? != 0;
-    let contact_rebuilds = r.u64()?;
-    let (pos, x1, x2, x3) = (r.vec3s()?, r.vec3s()?, r.vec3s()?, r.vec3s()?);
-    let nq = r.len(32)?;
-    let q = (0..nq)
-        .map(|_| {
-            let (w, i, j, k) = (r.f64()?, r.f64()?, r.f64()?, r.f64()?);
-            // The stored quaternion is already unit: keep its bits.
-            Ok(UnitQuaternion::new_unchecked(Quaternion::new(w, i, j, k)))
-        })
-        .collect::<Result<Vec<_>, CheckpointError>>()?;
-    let (w0, w1, w2, w3) = (r.vec3s()?, r.vec3s()?, r.vec3s()?, r.vec3s()?);
-    let nb = r.len(1)?;
-    let intact = (0..nb)
-        .map(|_| r.u8().map(|b| b != 0))
-        .collect::<Result<Vec<_>, _>>()?;
-    let np = r.len(8)?;
-    let pairs = (0..np)
-        .map(|_| Ok((r.u32()?, r.u32()?)))
-        .collect::<Result<Vec<_>, CheckpointError>>()?;
-    let built_at = r.vec3s()?;
-    let no = r.len(8)?;
-    let offsets = (0..no)
-        .map(|_| r.u64().map(|o| o as usize))
-        .collect::<Result<Vec<_>, _>>()?;
-    let ni = r.len(5)?;
-    let incidence = (0..ni)
-        .map(|_| Ok((r.u32()?, r.u8()? != 0)))
-        .collect::<Result<Vec<_>, CheckpointError>>()?;
-    let history = r.vec3s()?;
-    let broken = r.u64()? as usize;
-    let peak = (r.f64()?, r.u64()?);
-    let stress = r.f64()?;
-    let work_in = r.f64()?;
-    let nc = r.len(64)?;
-    let curve = (0..nc)
-        .map(|_| {
-            Ok(StressPoint {
-                step: r.u64()?,
-                time_s: r.f64()?,
-                strain: r.f64()?,
-                stress_pa: r.f64()?,
-                damage: r.f64()?,
-                broken_beams: r.u64()? as usize,
-                kinetic_energy_j: r.f64()?,
-                contact_pairs: r.u64()? as usize,
-            })
-        })
-        .collect::<Result<Vec<_>, CheckpointError>>()?;
-    let nbr = r.len(45)?;
-    let breaks = (0..nbr)
-        .map(|_| {
-            Ok(BeamBreak {
-                step: r.u64()?,
-                beam: r.u32()?,
-                midpoint: [r.f64()?, r.f64()?, r.f64()?],
-                dominant: match r.u8()? {
-                    0 => Dominant::Stretching,
-                    1 => Dominant::Bending,
-                    d => return Err(CheckpointError::Corrupt(format!("break term {d}"))),
-                },
-                energy_j: r.f64()?,
-            })
-        })
-        .collect::<Result<Vec<_>, CheckpointError>>()?;
-    if r.at != body.len() {
+    let (c, rest) = postcard::take_from_bytes::<Checkpoint>(&body[header..])
+        .map_err(|e| CheckpointError::Corrupt(e.to_string()))?;
+    if !rest.is_empty() {
         return Err(CheckpointError::Corrupt(format!(
             "{} bytes left over",
-            body.len() - r.at
+            rest.len()
         )));
     }
-    Ok(Checkpoint {
-        crackle_version,
-        config_toml,
-        packing,
-        state: CompressionState {
-            engine: EngineState {
-                step,
-                started,
-                contact_rebuilds,
-                motion: Motion {
-                    pos,
-                    x1,
-                    x2,
-                    x3,
-                    q,
-                    w0,
-                    w1,
-                    w2,
-                    w3,
-                },
-                intact,
-                contacts: ContactList {
-                    pairs,
-                    built_at,
-                    offsets,
-                    incidence,
-                    history,
-                },
+    Ok(c)
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+    use super::*;
+    use crate::bonds::beam::Dominant;
+    use crate::compression::StressPoint;
+    use crate::contacts::ContactList;
+    use crate::engine::{BeamBreak, EngineState, Motion};
+
+    /// Values whose bits a careless float format would not keep: a negative zero, a
+    /// subnormal, the largest float, a quaternion a hair off unit norm.
+    fn awkward() -> Checkpoint {
+        let odd = [-0.0, f64::MIN_POSITIVE / 3.0, f64::MAX, 1.0 / 3.0];
+        let v = |k: usize| Vector3::new(odd[k % 4], odd[(k + 1) % 4], odd[(k + 2) % 4]);
+        let q = UnitQuaternion::new_unchecked(Quaternion::new(1.0 + 1e-16, 0.0, -0.0, 1e-300));
+        let mut motion = Motion::at_rest(&[v(0), v(1)]);
+        motion.x3 = vec![v(2), v(3)];
+        motion.q = vec![q, UnitQuaternion::identity()];
+        motion.w2 = vec![v(1), v(2)];
+        Checkpoint {
+            crackle_version: "0.1.0".into(),
+            config_toml: "[sample]\nseed = 7\n".into(),
+            packing: Packing {
+                positions: vec![v(0), v(1)],
+                radii: vec![odd[1], odd[3]],
+                diameter_m: 1e-3,
+                height_m: 2.3e-3,
+                r_min_m: 1e-5,
             },
-            broken,
-            peak,
-            stress,
-            work_in,
-            curve,
-            breaks,
-        },
-    })
+            state: CompressionState {
+                engine: EngineState {
+                    step: u64::MAX - 1,
+                    started: true,
+                    contact_rebuilds: 3,
+                    motion,
+                    intact: vec![true, false, true],
+                    contacts: ContactList {
+                        pairs: vec![(0, 1)],
+                        built_at: vec![v(3), v(0)],
+                        offsets: vec![0, 1, 1],
+                        incidence: vec![(0, true)],
+                        history: vec![v(2)],
+                    },
+                },
+                broken: 1,
+                peak: (odd[3], 17),
+                stress: -0.0,
+                work_in: odd[1],
+                curve: vec![StressPoint {
+                    step: 10,
+                    time_s: 1e-7,
+                    strain: odd[3],
+                    stress_pa: 3.5e7,
+                    damage: 0.5,
+                    broken_beams: 1,
+                    kinetic_energy_j: odd[1],
+                    contact_pairs: 1,
+                }],
+                breaks: vec![BeamBreak {
+                    step: 9,
+                    beam: 1,
+                    midpoint: [odd[0], odd[1], odd[2]],
+                    dominant: Dominant::Bending,
+                    energy_j: odd[3],
+                }],
+            },
+        }
+    }
+
+    #[test]
+    fn a_checkpoint_reads_back_to_the_same_bits() {
+        let c = awkward();
+        let bytes = encode(&c);
+        let back = decode(&bytes).unwrap();
+        // PartialEq would let -0.0 equal 0.0: compare the encodings, then the bits.
+        assert_eq!(encode(&back), bytes);
+        assert_eq!(back, c);
+        assert_eq!(back.state.stress.to_bits(), (-0.0f64).to_bits());
+        let q = back.state.engine.motion.q[0].quaternion().coords;
+        let q0 = c.state.engine.motion.q[0].quaternion().coords;
+        for k in 0..4 {
+            assert_eq!(q[k].to_bits(), q0[k].to_bits());
+        }
+    }
+
+    #[test]
+    fn every_cut_and_every_flipped_byte_is_refused() {
+        let bytes = encode(&awkward());
+        for n in 0..bytes.len() {
+            assert!(
+                decode(&bytes[..n]).is_err(),
+                "cut at {n} of {}",
+                bytes.len()
+            );
+        }
+        for at in 0..bytes.len() {
+            let mut b = bytes.clone();
+            b[at] ^= 0x10;
+            assert!(decode(&b).is_err(), "byte {at} flipped");
+        }
+        let mut other = bytes.clone();
+        other[MAGIC.len()..MAGIC.len() + 4].copy_from_slice(&(VERSION + 1).to_le_bytes());
+        assert_eq!(
+            decode(&other),
+            Err(CheckpointError::Version { found: VERSION + 1 })
+        );
+    }
 }

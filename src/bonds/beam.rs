@@ -204,7 +204,7 @@ pub struct BeamLoad {
 }
 
 /// Which term of the breaking criterion is the larger.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Dominant {
     /// `(ε/ε_th)²`.

@@ -20,7 +20,7 @@
 //! with Cundall–Strack friction (model.md §4).
 
 use nalgebra::Vector3;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::Config;
 use crate::bonds::beam::{BreakThresholds, weibull_factors};
@@ -44,7 +44,7 @@ pub enum Role {
 }
 
 /// One row of the stress–strain curve.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct StressPoint {
     /// Steps taken.
     pub step: u64,
@@ -104,7 +104,7 @@ impl std::fmt::Display for Divergence {
 }
 
 /// The dynamic state of a compression run (what a checkpoint keeps besides the settings).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CompressionState {
     /// The engine's.
     pub engine: crate::engine::EngineState,

@@ -109,7 +109,7 @@ pub fn hertz_normal(k: f64, damping: f64, xi: f64, xi_dot: f64) -> f64 {
 }
 
 /// The Verlet list of contact candidates.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ContactList {
     /// Candidate pairs `(i, j)`, `i < j`, sorted.
     pub pairs: Vec<(u32, u32)>,

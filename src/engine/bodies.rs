@@ -10,7 +10,7 @@ type V3 = Vector3<f64>;
 
 /// The grains' motion: positions and orientations with the Gear scheme's scaled derivatives
 /// (model.md §5), one entry per grain in each array.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Motion {
     /// Positions `r`, m.
     pub pos: Vec<V3>,

@@ -30,7 +30,7 @@
 
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::bonds::beam::{BreakThresholds, Dominant, Kernels, deformation, stored_energy};
 use crate::bonds::network::BeamNetwork;
@@ -61,7 +61,7 @@ pub use wide::Simd;
 const GRAIN_CHUNK: usize = 512;
 
 /// A beam that broke, as handed out of the step that broke it.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BeamBreak {
     /// Step at which it broke (the first whose criterion exceeded 1).
     pub step: u64,

@@ -4,7 +4,7 @@
 use super::{Engine, Motion};
 
 /// The dynamic state of an [`Engine`] (see [`Engine::state`]).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EngineState {
     /// Steps taken.
     pub step: u64,

@@ -15,7 +15,7 @@ pub use stats::{PackingStats, packing_stats};
 
 /// A packing of spheres in a cylinder, in SI units. Origin at the centre of the bottom
 /// plate, `z` along the axis.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Packing {
     /// Grain centres in metres.
     pub positions: Vec<Vector3<f64>>,

@@ -379,7 +379,12 @@ fn bad_packings_checkpoints_and_tables_are_refused() {
             "format version 7",
         ),
         (
-            [crackle::checkpoint::MAGIC, &1u32.to_le_bytes(), &[0u8; 40]].concat(),
+            [
+                crackle::checkpoint::MAGIC,
+                &crackle::checkpoint::VERSION.to_le_bytes(),
+                &[0u8; 40],
+            ]
+            .concat(),
             "truncated or corrupt",
         ),
     ] {
