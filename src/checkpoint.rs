@@ -51,12 +51,10 @@ pub enum CheckpointError {
 
 /// The checkpoint as bytes.
 pub fn encode(c: &Checkpoint) -> Vec<u8> {
-    let mut bytes = MAGIC.to_vec();
-    bytes.extend_from_slice(&VERSION.to_le_bytes());
+    let header = [MAGIC, &VERSION.to_le_bytes()].concat();
     // Serializing plain data into a growing buffer has no failure mode.
-    let bytes = postcard::to_extend(c, bytes).expect("a checkpoint serializes");
+    let mut bytes = postcard::to_extend(c, header).expect("a checkpoint serializes");
     let sum = crc32fast::hash(&bytes);
-    let mut bytes = bytes;
     bytes.extend_from_slice(&sum.to_le_bytes());
     bytes
 }
