@@ -38,15 +38,9 @@ fn main() -> anyhow::Result<()> {
     std::fs::create_dir_all(&out)?;
     let rec = rerun::RecordingStreamBuilder::new("crackle").save(out.join("run.rrd"))?;
     let mut telemetry = Telemetry::new(rec, &compression, 200, &config)?;
-    let result = run(
-        &mut compression,
-        &packing,
-        &config,
-        &mut Silent,
-        &mut telemetry,
-    );
-    write_run(&out, &result, &compression)?;
-    telemetry.finish(&compression, &result)?;
+    let result = run(&mut compression, &mut Silent, &mut telemetry);
+    write_run(&out, &result)?;
+    telemetry.finish(&result)?;
 
     let s = &result.summary;
     println!("{}; {:.1} s", s.line(), s.wall_secs);

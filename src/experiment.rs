@@ -11,7 +11,7 @@ use crate::analysis::crackling::{
 };
 use crate::analysis::curve::{CurveReading, read_curve};
 use crate::analysis::fragments::{Band, Fragments, damage_band, fragments};
-use crate::compression::{Compression, CompressionRecord, Observer, StopReason};
+use crate::compression::{Compression, Observer, RunRecord, StopReason};
 use crate::engine::BeamBreak;
 use crate::error::Error;
 use crate::progress::Progress;
@@ -20,8 +20,8 @@ use crate::sample::Packing;
 /// Everything a run produced, with its analysis.
 #[derive(Debug, Clone)]
 pub struct RunResult {
-    /// The compression record (curve and breaks).
-    pub record: CompressionRecord,
+    /// The run's record (schedule, sample, curve and breaks).
+    pub record: RunRecord,
     /// Bursts of the breaks.
     pub bursts: Vec<Burst>,
     /// Fragments at the end.
@@ -244,31 +244,18 @@ pub fn prepare(packing: &Packing, config: &Config) -> Result<Compression, Error>
 /// Runs the compression and analyses it.
 pub fn run(
     compression: &mut Compression,
-    packing: &Packing,
-    config: &Config,
     progress: &mut dyn Progress,
     observer: &mut dyn Observer,
 ) -> RunResult {
     let started = std::time::Instant::now();
     let record = compression.run(progress, observer);
-    analyze(
-        compression,
-        record,
-        packing,
-        config,
-        started.elapsed().as_secs_f64(),
-    )
+    analyze(record, started.elapsed().as_secs_f64())
 }
 
-/// The analysis of a finished compression (bursts, fragments, band, curve reading).
-pub fn analyze(
-    c: &Compression,
-    record: CompressionRecord,
-    packing: &Packing,
-    config: &Config,
-    wall_secs: f64,
-) -> RunResult {
-    let e = &c.engine;
+/// The analysis of a run's record (bursts, fragments, band, curve reading).
+pub fn analyze(record: RunRecord, wall_secs: f64) -> RunResult {
+    let c = &record;
+    let config = &record.config;
     let cc = &config.compression;
     let strain: Vec<f64> = record.curve.iter().map(|p| p.strain).collect();
     let stress: Vec<f64> = record.curve.iter().map(|p| p.stress_pa).collect();
@@ -280,28 +267,23 @@ pub fn analyze(
         cc.yield_deviation,
     );
     let volume = std::f64::consts::PI * 0.25 * c.diameter_m * c.diameter_m * c.height_m;
-    let grain_volume: f64 = packing
-        .radii
+    let grain_volume: f64 = c
+        .radius
         .iter()
         .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
         .sum();
     let packing_fraction = grain_volume / volume;
     let rho_bulk = packing_fraction * config.material.density_kg_m3;
     let wave_speed = (reading.youngs_modulus_pa.max(0.0) / rho_bulk).sqrt();
-    let wave_crossing_steps = 0.5 * c.diameter_m / wave_speed / e.dt();
+    let wave_crossing_steps = 0.5 * c.diameter_m / wave_speed / c.dt_secs;
     let tc_steps = if config.bursts.tc_crossing_fraction > 0.0 && wave_crossing_steps.is_finite() {
         config.bursts.tc_crossing_fraction * wave_crossing_steps
     } else {
         config.bursts.tc_steps
     };
-    let bursts = group_bursts(&record.breaks, tc_steps, e.dt(), |n| c.strain_at(n));
-    let frags = fragments(e.net(), &e.bodies().mass, &c.initial_positions);
-    let band = damage_band(
-        &frags,
-        &c.initial_positions,
-        &e.bodies().mass,
-        &e.bodies().radius,
-    );
+    let bursts = group_bursts(&record.breaks, tc_steps, c.dt_secs, |n| c.strain_at(n));
+    let frags = fragments(c.links(), &c.mass, &c.initial_positions);
+    let band = damage_band(&frags, &c.initial_positions, &c.mass, &c.radius);
     let frac = |n: usize, of: usize| {
         if of == 0 {
             f64::NAN
@@ -309,19 +291,11 @@ pub fn analyze(
             n as f64 / of as f64
         }
     };
-    let broken_pairs: Vec<(usize, usize)> = record
-        .breaks
-        .iter()
-        .map(|x| {
-            let k = x.beam as usize;
-            (e.net().a[k] as usize, e.net().b[k] as usize)
-        })
-        .collect();
     let band_summary = BandSummary::of(
         band.as_ref(),
         &c.initial_positions,
-        &e.bodies().mass,
-        &broken_pairs,
+        &c.mass,
+        &c.broken_pairs(),
     );
     let largest = bursts.iter().max_by_key(|b| (b.size, usize::MAX - b.id));
     // The first step at which σ reached 2/3 σ_c.
@@ -342,22 +316,22 @@ pub fn analyze(
     let stats = crackling_stats(
         &records,
         &masses,
-        &stats_params(config, e.net().len(), c.diameter_m),
+        &stats_params(config, c.beams(), c.diameter_m),
     );
     let last = record.curve.last().copied();
     let summary = Summary {
         crackle_version: env!("CARGO_PKG_VERSION"),
         seed: config.seed,
         preset: config.preset.name(),
-        particles: packing.len(),
-        beams: e.net().len(),
+        particles: c.grains(),
+        beams: c.beams(),
         bottom_layer_particles: c.bottom.len(),
         top_layer_particles: c.top.len(),
-        steps: e.steps(),
-        dt_secs: e.dt(),
-        strain_per_step: c.strain_per_step,
-        top_speed_m_s: c.v0,
-        ramp_steps: c.ramp_steps,
+        steps: c.steps,
+        dt_secs: c.dt_secs,
+        strain_per_step: c.schedule.strain_per_step,
+        top_speed_m_s: c.schedule.v0,
+        ramp_steps: c.schedule.ramp_steps,
         wall_secs,
         stop_reason: record.stop,
         final_strain: last.map_or(0.0, |p| p.strain),
@@ -372,7 +346,7 @@ pub fn analyze(
         peak_stress_pa: reading.peak_stress_pa,
         youngs_modulus_pa: reading.youngs_modulus_pa,
         broken_beams: record.breaks.len(),
-        final_damage: frac(record.breaks.len(), e.net().len()),
+        final_damage: frac(record.breaks.len(), c.beams()),
         stretching_breaks: record
             .breaks
             .iter()
@@ -405,7 +379,7 @@ pub fn analyze(
         largest_fragment_mass_fraction: frags.list.first().map_or(0.0, |f| f.mass_fraction),
         second_fragment_mass_fraction: frags.list.get(1).map_or(0.0, |f| f.mass_fraction),
         largest_fragment_bridge_beams: crate::analysis::fragments::bridge_beams(
-            e.net(),
+            c.links(),
             &frags.of_grain,
             0,
             &c.top,
@@ -413,7 +387,7 @@ pub fn analyze(
             1000,
         ),
         packing_fraction,
-        contact_rebuilds: e.contact_rebuilds(),
+        contact_rebuilds: c.contact_rebuilds,
         diameter_m: c.diameter_m,
         height_m: c.height_m,
         stats: stats.summary(),

@@ -341,7 +341,7 @@ impl ImplicitCheck {
             probe.at_check.as_ref(),
             probe.first_break,
             self.check_strain,
-            c.strain_at(c.ramp_steps as f64),
+            c.strain_at(c.schedule.ramp_steps as f64),
         )
     }
 }

@@ -16,6 +16,28 @@ use serde::Serialize;
 
 use crate::bonds::network::BeamNetwork;
 
+/// The beams as the fragment analysis sees them: each beam's two grains and whether it is
+/// intact (a run's record, or a live network).
+#[derive(Debug, Clone, Copy)]
+pub struct Links<'a> {
+    /// Each beam's first grain.
+    pub a: &'a [u32],
+    /// Each beam's second grain.
+    pub b: &'a [u32],
+    /// Whether each beam is intact.
+    pub intact: &'a [bool],
+}
+
+impl<'a> From<&'a BeamNetwork> for Links<'a> {
+    fn from(net: &'a BeamNetwork) -> Self {
+        Links {
+            a: &net.a,
+            b: &net.b,
+            intact: &net.intact,
+        }
+    }
+}
+
 /// One fragment.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Fragment {
@@ -47,7 +69,7 @@ pub struct Fragments {
 /// both layers by one beam has failed into two pieces that one beam still ties together: the
 /// paper's definition (clusters "still connected by at least one beam") counts them as one.
 pub fn bridge_beams(
-    net: &BeamNetwork,
+    net: Links<'_>,
     of_grain: &[usize],
     fragment: usize,
     top: &[u32],
@@ -70,7 +92,7 @@ pub fn bridge_beams(
     for &i in bottom.iter().filter(|&&i| inside(i)) {
         arcs.push((i as usize, sink, ample));
     }
-    for k in 0..net.len() {
+    for k in 0..net.a.len() {
         let (a, b) = (net.a[k], net.b[k]);
         if net.intact[k] && inside(a) && inside(b) {
             arcs.push((a as usize, b as usize, 1));
@@ -143,10 +165,10 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 
 /// Connected components of the grains over the intact beams of `net`, with masses `mass`
 /// (kg) and positions `pos` (m) for the centres.
-pub fn fragments(net: &BeamNetwork, mass: &[f64], pos: &[Vector3<f64>]) -> Fragments {
+pub fn fragments(net: Links<'_>, mass: &[f64], pos: &[Vector3<f64>]) -> Fragments {
     let n = mass.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
-    for k in 0..net.len() {
+    for k in 0..net.a.len() {
         if !net.intact[k] {
             continue;
         }
@@ -586,7 +608,7 @@ mod tests {
         let mut net = BeamNetwork::from_edges(&pos, &radii, &[(0, 1), (1, 2), (3, 4)], 1e9, 0.2);
         net.intact[2] = false;
         let mass = [1.0, 1.0, 1.0, 2.0, 0.5, 0.25];
-        let f = fragments(&net, &mass, &pos);
+        let f = fragments((&net).into(), &mass, &pos);
         assert_eq!(f.list.len(), 4);
         assert_eq!(f.list[0].particles, 3);
         assert_eq!(f.list[0].mass_kg, 3.0);
@@ -620,25 +642,28 @@ mod tests {
         let mut net = BeamNetwork::from_edges(&pos, &radii, &edges, 1e9, 0.2);
         let mass = vec![1.0; 8];
         let (top, bottom) = ([6u32, 7], [0u32, 1]);
-        let f = fragments(&net, &mass, &pos);
+        let f = fragments((&net).into(), &mass, &pos);
         assert_eq!(
-            bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 64),
+            bridge_beams((&net).into(), &f.of_grain, 0, &top, &bottom, 64),
             Some(2)
         );
         assert_eq!(
-            bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 1),
+            bridge_beams((&net).into(), &f.of_grain, 0, &top, &bottom, 1),
             Some(1)
         );
         net.intact[blocks] = false;
-        let f = fragments(&net, &mass, &pos);
+        let f = fragments((&net).into(), &mass, &pos);
         assert_eq!(
-            bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 64),
+            bridge_beams((&net).into(), &f.of_grain, 0, &top, &bottom, 64),
             Some(1)
         );
         net.intact[blocks + 1] = false;
-        let f = fragments(&net, &mass, &pos);
+        let f = fragments((&net).into(), &mass, &pos);
         assert_eq!(f.list.len(), 2);
-        assert_eq!(bridge_beams(&net, &f.of_grain, 0, &top, &bottom, 64), None);
+        assert_eq!(
+            bridge_beams((&net).into(), &f.of_grain, 0, &top, &bottom, 64),
+            None
+        );
     }
 
     /// A cylinder of grains (radius 10, height 46) on a lattice of spacing 0.5 jittered by

@@ -107,7 +107,7 @@ fn bridge_of(
             .collect()
     };
     Some(crackle::analysis::fragments::bridge_beams(
-        &net,
+        (&net).into(),
         &g.fragment,
         0,
         &of_role(Role::Top),

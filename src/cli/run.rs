@@ -380,7 +380,7 @@ pub(super) fn compress(
             packing.len(),
             compression.engine.net().len(),
             compression.engine.dt(),
-            compression.v0
+            compression.schedule.v0
         );
     }
     let mut c = compression;
@@ -410,7 +410,7 @@ pub(super) fn compress(
             None,
             None,
             k.check_strain,
-            c.strain_at(c.ramp_steps as f64),
+            c.strain_at(c.schedule.ramp_steps as f64),
         );
         write_json(&out.join("elastic_check.json"), &early)?;
     }
@@ -449,18 +449,15 @@ pub(super) fn compress(
     let (result, check) = match &implicit {
         Some(k) => {
             let mut probe = ExplicitProbe::new(observer, k.check_strain, false);
-            let r = crackle::experiment::run(&mut c, packing, config, reporter, &mut probe);
+            let r = crackle::experiment::run(&mut c, reporter, &mut probe);
             let check = k
                 .compare(&c, &r.record.curve, &probe)
                 .with_curve_modulus(r.summary.youngs_modulus_pa);
             (r, Some((check, probe.at_check)))
         }
-        None => (
-            crackle::experiment::run(&mut c, packing, config, reporter, observer),
-            None,
-        ),
+        None => (crackle::experiment::run(&mut c, reporter, observer), None),
     };
-    write_run(out, &result, &c)?;
+    write_run(out, &result)?;
     let interrupted = result.record.stop == StopReason::Interrupted;
     if options.checkpoints {
         if interrupted {
@@ -477,7 +474,7 @@ pub(super) fn compress(
         }
     }
     if let Some(t) = telemetry.as_mut() {
-        t.finish(&c, &result)?;
+        t.finish(&result)?;
     }
     Ok(Outcome {
         summary: result.summary,

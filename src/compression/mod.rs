@@ -31,6 +31,9 @@ use crate::error::Error;
 use crate::progress::Progress;
 use crate::sample::Packing;
 
+mod record;
+pub use record::{RunRecord, Schedule};
+
 /// Which part of the loading a grain belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -141,17 +144,6 @@ pub struct NoObserver;
 
 impl Observer for NoObserver {}
 
-/// Everything a compression run produced.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CompressionRecord {
-    /// The stress–strain curve, a row every `record_every` steps and at the last step.
-    pub curve: Vec<StressPoint>,
-    /// Every beam break, in time order (beam order within a step).
-    pub breaks: Vec<BeamBreak>,
-    /// Why the run ended.
-    pub stop: StopReason,
-}
-
 /// The compression experiment on a bonded sample.
 #[derive(Debug, Clone)]
 pub struct Compression {
@@ -167,12 +159,10 @@ pub struct Compression {
     pub height_m: f64,
     /// Sample diameter `D0`, m.
     pub diameter_m: f64,
-    /// Strain per step `ε̇Δt`.
-    pub strain_per_step: f64,
-    /// Speed of the top layer `v0`, m/s.
-    pub v0: f64,
-    /// Steps over which the top layer speeds up from rest to `v0`.
-    pub ramp_steps: u64,
+    /// The top layer's schedule (`ε̇Δt`, `v0`, the ramp).
+    pub schedule: Schedule,
+    /// The resolved settings it was set up with.
+    config: Config,
     /// Height of the top layer's grains at the start, m (for `ΔH`).
     top_z0: f64,
     /// Positions at the start of loading, m (for the reassembled sample).
@@ -324,9 +314,12 @@ impl Compression {
             top,
             height_m,
             diameter_m: packing.diameter_m,
-            strain_per_step: c.strain_per_step,
-            v0,
-            ramp_steps,
+            schedule: Schedule {
+                strain_per_step: c.strain_per_step,
+                v0,
+                ramp_steps,
+            },
+            config: config.clone(),
             top_z0,
             broken: 0,
             peak: (0.0, 0),
@@ -359,16 +352,9 @@ impl Compression {
         self.strain_at(self.engine.steps() as f64)
     }
 
-    /// The strain after `step` steps (fractional steps interpolate): `ε̇Δt · n(n+1)/(2 n_r)`
-    /// during the ramp of `n_r` steps, `ε̇Δt · ((n_r + 1)/2 + n − n_r)` after it.
+    /// The strain after `step` steps (see [`Schedule::strain_at`]).
     pub fn strain_at(&self, step: f64) -> f64 {
-        let r = self.ramp_steps as f64;
-        let steps = if step <= r {
-            step * (step + 1.0) / (2.0 * r)
-        } else {
-            0.5 * (r + 1.0) + step - r
-        };
-        self.strain_per_step * steps
+        self.schedule.strain_at(step)
     }
 
     /// The top layer's mean height now minus at the start, over `H0`: the strain measured
@@ -382,15 +368,6 @@ impl Compression {
             .sum::<f64>()
             / self.top.len() as f64;
         (self.top_z0 - z) / self.height_m
-    }
-
-    /// The top layer's speed during step `step + 1` (from 1): a linear ramp to `v0`.
-    fn top_speed(&self, step: u64) -> f64 {
-        if step >= self.ramp_steps {
-            self.v0
-        } else {
-            self.v0 * step as f64 / self.ramp_steps as f64
-        }
     }
 
     /// The axial stress after the last step, Pa.
@@ -441,8 +418,8 @@ impl Compression {
 
     /// One time step; returns the beams that broke in it.
     pub fn step(&mut self) -> Vec<BeamBreak> {
-        let v = self.top_speed(self.engine.steps() + 1);
-        if self.engine.steps() <= self.ramp_steps {
+        let v = self.schedule.top_speed(self.engine.steps() + 1);
+        if self.engine.steps() <= self.schedule.ramp_steps {
             // The lateral velocity is the sliding layer's own (zero when clamped).
             let lateral = self.engine.velocity(self.top[0] as usize);
             for &i in &self.top {
@@ -611,11 +588,7 @@ impl Compression {
     /// The steps run on a worker of the current thread pool, not on the calling thread: a
     /// step has several parallel loops, and each one started from outside the pool would
     /// hand its work to a sleeping worker and wait to be woken (≈ 10 % of a one-thread step).
-    pub fn run(
-        &mut self,
-        progress: &mut dyn Progress,
-        observer: &mut dyn Observer,
-    ) -> CompressionRecord {
+    pub fn run(&mut self, progress: &mut dyn Progress, observer: &mut dyn Observer) -> RunRecord {
         rayon::scope(|_| self.run_on_this_thread(progress, observer))
     }
 
@@ -624,8 +597,9 @@ impl Compression {
         &mut self,
         progress: &mut dyn Progress,
         observer: &mut dyn Observer,
-    ) -> CompressionRecord {
-        let total = (self.max_strain / self.strain_per_step).ceil() as u64 + self.ramp_steps / 2;
+    ) -> RunRecord {
+        let total = (self.max_strain / self.schedule.strain_per_step).ceil() as u64
+            + self.schedule.ramp_steps / 2;
         progress.start("compression", total);
         if self.curve.is_empty() {
             let p = self.point();
@@ -669,7 +643,35 @@ impl Compression {
             }
         };
         progress.finish();
-        CompressionRecord {
+        self.record(stop)
+    }
+
+    /// The record of the run so far, ended by `stop`.
+    pub fn record(&self, stop: StopReason) -> RunRecord {
+        let e = &self.engine;
+        let intact = record::intact_after(e.net().len(), &self.breaks);
+        // The break log is the network's history: only a diverged step breaks beams that the
+        // log leaves out (its tables end before it).
+        debug_assert!(self.divergence.is_some() || intact == e.net().intact);
+        let b = e.bodies();
+        RunRecord {
+            config: self.config.clone(),
+            schedule: self.schedule,
+            dt_secs: e.dt(),
+            height_m: self.height_m,
+            diameter_m: self.diameter_m,
+            beam_a: e.net().a.clone(),
+            beam_b: e.net().b.clone(),
+            intact,
+            initial_positions: self.initial_positions.clone(),
+            final_positions: b.motion.pos.clone(),
+            mass: b.mass.clone(),
+            radius: b.radius.clone(),
+            roles: self.roles.clone(),
+            bottom: self.bottom.clone(),
+            top: self.top.clone(),
+            steps: e.steps(),
+            contact_rebuilds: e.contact_rebuilds(),
             curve: self.curve.clone(),
             breaks: self.breaks.clone(),
             stop,

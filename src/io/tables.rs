@@ -42,13 +42,10 @@ pub fn stress_strain_csv(curve: &[crate::compression::StressPoint]) -> String {
 }
 
 /// `breaks.csv`: one row per broken beam, in time order, with the burst it belongs to.
-pub fn breaks_csv(
-    run: &crate::experiment::RunResult,
-    compression: &crate::compression::Compression,
-) -> String {
-    let net = &compression.engine.net();
-    let dt = compression.engine.dt();
-    let breaks = &run.record.breaks;
+pub fn breaks_csv(run: &crate::experiment::RunResult) -> String {
+    let r = &run.record;
+    let dt = r.dt_secs;
+    let breaks = &r.breaks;
     let mut burst_of = vec![0usize; breaks.len()];
     for b in &run.bursts {
         for slot in &mut burst_of[b.first_break..b.first_break + b.size] {
@@ -68,10 +65,10 @@ pub fn breaks_csv(
             "{},{},{},{},{},{},{},{},{},{dominant},{},{burst}\n",
             b.step,
             num(b.step as f64 * dt),
-            num(compression.strain_at(b.step as f64)),
+            num(r.strain_at(b.step as f64)),
             b.beam,
-            net.a[k],
-            net.b[k],
+            r.beam_a[k],
+            r.beam_b[k],
             num(b.midpoint[0]),
             num(b.midpoint[1]),
             num(b.midpoint[2]),
@@ -113,17 +110,17 @@ pub const GRAINS_HEADER: &str = "id,x,y,z,radius,role,fragment";
 /// (`free`, `bottom`, `top`) and the fragment it belongs to at the end (the id of
 /// `fragments.csv`): the reassembled sample of the paper's Fig. 4.
 pub fn grains_csv(
-    compression: &crate::compression::Compression,
+    record: &crate::compression::RunRecord,
     fragments: &crate::analysis::fragments::Fragments,
 ) -> String {
     use crate::compression::Role;
-    let p = &compression.initial_positions;
-    let r = &compression.engine.bodies().radius;
+    let p = &record.initial_positions;
+    let r = &record.radius;
     let mut s = String::with_capacity(p.len() * 90);
     s.push_str(GRAINS_HEADER);
     s.push('\n');
     for i in 0..p.len() {
-        let role = match compression.roles[i] {
+        let role = match record.roles[i] {
             Role::Free => "free",
             Role::Bottom => "bottom",
             Role::Top => "top",
@@ -222,20 +219,13 @@ pub fn fragments_csv(fragments: &crate::analysis::fragments::Fragments) -> Strin
 }
 
 /// Writes the run's tables and `summary.json` into `dir`.
-pub fn write_run(
-    dir: &Path,
-    run: &crate::experiment::RunResult,
-    compression: &crate::compression::Compression,
-) -> Result<()> {
+pub fn write_run(dir: &Path, run: &crate::experiment::RunResult) -> Result<()> {
     prepare_out_dir(dir)?;
     write_atomic(
         &dir.join("stress_strain.csv"),
         stress_strain_csv(&run.record.curve).as_bytes(),
     )?;
-    write_atomic(
-        &dir.join("breaks.csv"),
-        breaks_csv(run, compression).as_bytes(),
-    )?;
+    write_atomic(&dir.join("breaks.csv"), breaks_csv(run).as_bytes())?;
     write_atomic(&dir.join("bursts.csv"), bursts_csv(&run.bursts).as_bytes())?;
     write_atomic(
         &dir.join("fragments.csv"),
@@ -243,7 +233,7 @@ pub fn write_run(
     )?;
     write_atomic(
         &dir.join("grains.csv"),
-        grains_csv(compression, &run.fragments).as_bytes(),
+        grains_csv(&run.record, &run.fragments).as_bytes(),
     )?;
     let records: Vec<crate::analysis::crackling::BurstRecord> =
         run.bursts.iter().map(Into::into).collect();

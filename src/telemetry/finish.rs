@@ -5,19 +5,13 @@
 //! the bounded final flush.
 
 use super::{FLUSH_TIMEOUT, Telemetry, TelemetryError, entities};
-use crate::compression::{Compression, StressPoint};
+use crate::compression::StressPoint;
 use crate::experiment::RunResult;
 
 impl Telemetry {
     /// Sends `values` at the steps `steps` to `path` in one go, as columns (timelines `step`
     /// and `microstrain`); non-finite values are left out.
-    fn send_series(
-        &self,
-        run: &Compression,
-        path: &str,
-        steps: &[u64],
-        values: &[f64],
-    ) -> Result<(), TelemetryError> {
+    fn send_series(&self, path: &str, steps: &[u64], values: &[f64]) -> Result<(), TelemetryError> {
         let (steps, values): (Vec<i64>, Vec<f64>) = steps
             .iter()
             .zip(values)
@@ -27,10 +21,7 @@ impl Telemetry {
         if values.is_empty() {
             return Ok(());
         }
-        let micro: Vec<i64> = steps
-            .iter()
-            .map(|&t| (run.strain_at(t as f64) * 1e6).round() as i64)
-            .collect();
+        let micro: Vec<i64> = steps.iter().map(|&t| self.microstrain(t as u64)).collect();
         self.rec.send_columns(
             path,
             [
@@ -44,11 +35,7 @@ impl Telemetry {
     /// The final analysis' long series, sent as columns: each burst's energy and duration (at
     /// its last break) and each window's ξ and b with the pooled cutoff (at its last burst's
     /// last break), as in `bursts.csv` and `windows.csv`.
-    fn log_final_series(
-        &self,
-        run: &Compression,
-        result: &RunResult,
-    ) -> Result<(), TelemetryError> {
+    fn log_final_series(&self, result: &RunResult) -> Result<(), TelemetryError> {
         let steps: Vec<u64> = result.bursts.iter().map(|b| b.last_step).collect();
         let energy: Vec<f64> = result.bursts.iter().map(|b| b.energy_j).collect();
         let duration: Vec<f64> = result.bursts.iter().map(|b| b.duration_s).collect();
@@ -56,9 +43,9 @@ impl Telemetry {
         // wave-crossing `t_c` (`bursts.tc_crossing_fraction`), known only once the modulus is:
         // this series is the table's, burst for burst.
         let size: Vec<f64> = result.bursts.iter().map(|b| b.size as f64).collect();
-        self.send_series(run, entities::FINAL_SIZE, &steps, &size)?;
-        self.send_series(run, entities::FINAL_ENERGY, &steps, &energy)?;
-        self.send_series(run, entities::FINAL_DURATION, &steps, &duration)?;
+        self.send_series(entities::FINAL_SIZE, &steps, &size)?;
+        self.send_series(entities::FINAL_ENERGY, &steps, &energy)?;
+        self.send_series(entities::FINAL_DURATION, &steps, &duration)?;
         let w = self.params.window.max(1);
         let window_steps: Vec<u64> = (0..result.stats.windows.len())
             .filter_map(|k| result.bursts.get((k + 1) * w - 1).map(|b| b.last_step))
@@ -66,15 +53,15 @@ impl Telemetry {
         let xi: Vec<f64> = result.stats.windows.iter().map(|x| x.xi).collect();
         let b: Vec<f64> = result.stats.windows.iter().map(|x| x.b_value).collect();
         let n = window_steps.len();
-        self.send_series(run, entities::FINAL_XI_WINDOW, &window_steps, &xi[..n])?;
-        self.send_series(run, entities::FINAL_B_WINDOW, &window_steps, &b[..n])?;
+        self.send_series(entities::FINAL_XI_WINDOW, &window_steps, &xi[..n])?;
+        self.send_series(entities::FINAL_B_WINDOW, &window_steps, &b[..n])?;
         // Fig. 3 as the paper draws it: σ/σ_c, known only at the end.
         let peak = result.summary.peak_stress_pa;
         if peak > 0.0 {
             let curve = &result.record.curve;
             let curve_steps: Vec<u64> = curve.iter().map(|p| p.step).collect();
             let scaled: Vec<f64> = curve.iter().map(|p| p.stress_pa / peak).collect();
-            self.send_series(run, entities::STRESS_OVER_PEAK, &curve_steps, &scaled)?;
+            self.send_series(entities::STRESS_OVER_PEAK, &curve_steps, &scaled)?;
         }
         // Fig. 8's other two readings: ξ per strain bin (as strain_bins.csv), at the step
         // where the curve reaches the bin's middle, and ξ of all events as a line across the
@@ -90,15 +77,10 @@ impl Telemetry {
             .map(|x| step_of(0.5 * (x.strain_lo + x.strain_hi)))
             .collect();
         let bin_xi: Vec<f64> = bins.iter().map(|x| x.xi).collect();
-        self.send_series(run, entities::FINAL_XI_STRAIN_BIN, &bin_steps, &bin_xi)?;
+        self.send_series(entities::FINAL_XI_STRAIN_BIN, &bin_steps, &bin_xi)?;
         let xi_all = result.summary.stats.xi_all;
         if let (Some(&first), Some(&last)) = (window_steps.first(), window_steps.last()) {
-            self.send_series(
-                run,
-                entities::XI_ALL_LINE,
-                &[first, last],
-                &[xi_all, xi_all],
-            )?;
+            self.send_series(entities::XI_ALL_LINE, &[first, last], &[xi_all, xi_all])?;
         }
         Ok(())
     }
@@ -153,7 +135,7 @@ impl Telemetry {
     /// Fig. 3's markers on σ(ε): the first break ε0, the yield point σ_Y and the peak σ_c,
     /// each a point of the curve (MPa) at its own step under `curves/markers/`, drawn as a
     /// marker instead of a line.
-    fn log_markers(&self, run: &Compression, result: &RunResult) -> Result<(), TelemetryError> {
+    fn log_markers(&self, result: &RunResult) -> Result<(), TelemetryError> {
         let s = &result.summary;
         for (name, strain) in [
             ("first_break", s.first_break_strain),
@@ -174,7 +156,7 @@ impl Telemetry {
                     .with_names([name])
                     .with_marker_sizes([6.0]),
             )?;
-            self.set_time_at(run, point.step);
+            self.set_time_at(point.step);
             self.rec
                 .log(path, &rerun::Scalars::new([point.stress_pa * 1e-6]))?;
         }
@@ -184,9 +166,10 @@ impl Telemetry {
     /// Logs the end of the run: the last burst, the notable moments at their steps, the
     /// reassembled sample coloured by fragment size, the fragment mass distribution and the
     /// summary; then flushes.
-    pub fn finish(&mut self, run: &Compression, result: &RunResult) -> Result<(), TelemetryError> {
+    pub fn finish(&mut self, result: &RunResult) -> Result<(), TelemetryError> {
+        let run = &result.record;
         if let Some(burst) = self.grouper.finish(|n| run.strain_at(n)) {
-            self.close_burst(run, burst)?;
+            self.close_burst(burst)?;
         }
         self.log_centres()?;
         let s = &result.summary;
@@ -196,7 +179,7 @@ impl Telemetry {
             ("peak", s.peak_strain, s.peak_stress_pa),
         ] {
             if let Some(step) = strain.is_finite().then(|| step_of(strain)).flatten() {
-                self.set_time_at(run, step);
+                self.set_time_at(step);
                 self.rec.log(
                     entities::LOG,
                     &rerun::TextLog::new(format!(
@@ -206,9 +189,9 @@ impl Telemetry {
                 )?;
             }
         }
-        self.log_markers(run, result)?;
-        self.set_time(run);
-        self.log_particles(run)?;
+        self.log_markers(result)?;
+        self.set_time_at(run.steps);
+        self.log_positions(&run.final_positions)?;
         self.rec.log(
             entities::LOG,
             &rerun::TextLog::new(format!(
@@ -233,7 +216,7 @@ impl Telemetry {
                 .with_level(rerun::TextLogLevel::WARN),
             )?;
         }
-        let n = run.engine.bodies().len() as f64;
+        let n = run.grains() as f64;
         let colours: Vec<rerun::Color> = result
             .fragments
             .of_grain
@@ -256,7 +239,7 @@ impl Telemetry {
         self.rec.log(
             entities::REASSEMBLED,
             &rerun::Points3D::new(pos)
-                .with_radii(run.engine.bodies().radius.iter().map(|&r| r as f32))
+                .with_radii(run.radius.iter().map(|&r| r as f32))
                 .with_colors(colours),
         )?;
         // Fig. 4's band: the two largest fragments alone (red, blue), at the same positions.
@@ -271,10 +254,7 @@ impl Telemetry {
                     [p.x as f32, p.y as f32, p.z as f32]
                 })
                 .collect();
-            let radii: Vec<f32> = grains
-                .iter()
-                .map(|&i| run.engine.bodies().radius[i] as f32)
-                .collect();
+            let radii: Vec<f32> = grains.iter().map(|&i| run.radius[i] as f32).collect();
             (pos, radii, colour)
         };
         for (path, (pos, radii, colour)) in [
@@ -302,7 +282,7 @@ impl Telemetry {
                 result.fragments.list.iter().map(|f| f.mass_fraction),
             )),
         )?;
-        self.log_final_series(run, result)?;
+        self.log_final_series(result)?;
         if s.stats.xi_all.is_finite() {
             self.rec
                 .log(entities::XI_ALL, &rerun::Scalars::new([s.stats.xi_all]))?;

@@ -107,6 +107,9 @@ pub struct Telemetry {
     implicit_modulus: Option<f64>,
     max_stress: f64,
     arrow_scale: f64,
+    /// The run's loading and time step, for the timelines.
+    schedule: crate::compression::Schedule,
+    dt: f64,
 }
 
 impl Telemetry {
@@ -138,7 +141,7 @@ impl Telemetry {
                 .with_colors(colours),
         )?;
         let max_strain = config.compression.max_strain;
-        let total_steps = (max_strain / run.strain_per_step).ceil() as u64;
+        let total_steps = (max_strain / run.schedule.strain_per_step).ceil() as u64;
         let t = Telemetry {
             rec,
             writer_stuck: false,
@@ -155,8 +158,10 @@ impl Telemetry {
             implicit_modulus: None,
             max_stress: 0.0,
             arrow_scale: 1.0,
+            schedule: run.schedule,
+            dt: run.engine.dt(),
         };
-        t.set_time(run);
+        t.set_time_at(run.step_count());
         t.rec.log(
             entities::LOG,
             &rerun::TextLog::new(format!(
@@ -164,26 +169,24 @@ impl Telemetry {
                 b.len(),
                 run.engine.net().len(),
                 run.engine.dt(),
-                run.v0
+                run.schedule.v0
             )),
         )?;
-        t.log_particles(run)?;
+        t.log_positions(&b.motion.pos)?;
         Ok(t)
     }
 
     /// Sets the timelines to step `step` of `run`.
-    fn set_time_at(&self, run: &Compression, step: u64) {
+    fn set_time_at(&self, step: u64) {
         self.rec.set_time_sequence("step", step as i64);
+        self.rec.set_duration_secs("time", step as f64 * self.dt);
         self.rec
-            .set_duration_secs("time", step as f64 * run.engine.dt());
-        self.rec.set_time_sequence(
-            "microstrain",
-            (run.strain_at(step as f64) * 1e6).round() as i64,
-        );
+            .set_time_sequence("microstrain", self.microstrain(step));
     }
 
-    fn set_time(&self, run: &Compression) {
-        self.set_time_at(run, run.step_count());
+    /// The strain after `step` steps, in millionths (the `microstrain` timeline).
+    fn microstrain(&self, step: u64) -> i64 {
+        (self.schedule.strain_at(step as f64) * 1e6).round() as i64
     }
 
     /// The colour of a strain: from blue (start) to yellow (`max_strain`).
@@ -199,8 +202,8 @@ impl Telemetry {
     /// Logs a burst the grouper has just closed: its breaks stay visible as one entity, its
     /// centre joins the burst centres, its size the size series; a full window logs its
     /// statistics.
-    fn close_burst(&mut self, run: &Compression, burst: Burst) -> Result<(), TelemetryError> {
-        self.set_time_at(run, burst.last_step);
+    fn close_burst(&mut self, burst: Burst) -> Result<(), TelemetryError> {
+        self.set_time_at(burst.last_step);
         let record = BurstRecord::from(&burst);
         let (size, strain, centre) = (record.size, record.strain, record.position);
         self.closed.push(record);
@@ -275,12 +278,9 @@ impl Telemetry {
         )
     }
 
-    fn log_particles(&self, run: &Compression) -> Result<(), TelemetryError> {
-        let pos = run
-            .engine
-            .bodies()
-            .motion
-            .pos
+    /// A particle frame: the grains at `positions` (m).
+    fn log_positions(&self, positions: &[Vector3<f64>]) -> Result<(), TelemetryError> {
+        let pos = positions
             .iter()
             .map(|p| [p.x as f32, p.y as f32, p.z as f32]);
         self.rec.log(
@@ -359,7 +359,7 @@ impl Telemetry {
         check: &ElasticCheck,
         at_check: Option<&(f64, Vec<nalgebra::Vector3<f64>>)>,
     ) -> Result<(), TelemetryError> {
-        self.set_time(run);
+        self.set_time_at(run.step_count());
         if let Some((_, u)) = at_check {
             self.log_arrows(run, entities::EXPLICIT_DISPLACEMENT, u, [255, 140, 60])?;
         }
@@ -393,10 +393,10 @@ impl Observer for Telemetry {
         let step = run.step_count();
         // The burst table's own rule: a gap of t_c or more ends a burst.
         if let Some(burst) = self.grouper.close_before(step, |n| run.strain_at(n)) {
-            let _ = self.close_burst(run, burst);
+            let _ = self.close_burst(burst);
         }
         if let Some(joined) = self.grouper.add(step, breaks) {
-            self.set_time(run);
+            self.set_time_at(run.step_count());
             if let (Some(w), Some(prev)) = (joined.waiting_time_s, self.closed.last_mut()) {
                 prev.waiting_time_s = w;
             }
@@ -424,13 +424,13 @@ impl Observer for Telemetry {
             }
         }
         if step.is_multiple_of(self.frame_every) {
-            self.set_time(run);
-            let _ = self.log_particles(run);
+            self.set_time_at(run.step_count());
+            let _ = self.log_positions(&run.engine.bodies().motion.pos);
         }
     }
 
     fn record(&mut self, run: &Compression, p: &StressPoint) {
-        self.set_time(run);
+        self.set_time_at(run.step_count());
         self.max_stress = self.max_stress.max(p.stress_pa);
         // The implicit line while it is still comparable with the curve (it is linear; the
         // sample is not once it has softened).

@@ -58,14 +58,14 @@ fn run_with(threads: usize, simd: crackle::engine::Simd) -> RunResult {
         let record = c.run(&mut crackle::progress::Silent, &mut NoObserver);
         // The strain of the ramp-then-constant loading, in closed form, is where the top
         // layer actually is.
-        assert!(c.ramp_steps > 0 && c.step_count() > c.ramp_steps);
+        assert!(c.schedule.ramp_steps > 0 && c.step_count() > c.schedule.ramp_steps);
         assert!(
             (c.measured_strain() - c.strain()).abs() < 1e-9 * c.strain(),
             "measured {} against {}",
             c.measured_strain(),
             c.strain()
         );
-        analyze(&c, record, packing, &config, 0.0)
+        analyze(record, 0.0)
     })
 }
 
