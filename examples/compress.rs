@@ -1,6 +1,7 @@
 //! The whole experiment through the library API, without the command line: build a small
-//! sample, bond it, compress it between clamped layers while streaming to a Rerun
-//! recording, then write the tables and the summary.
+//! sample, bond it, and hand it to a session, which does what `crackle run` does — the
+//! implicit elastic check, the compression between clamped layers streamed to a Rerun
+//! recording with the default layout, the analysis, every table and `summary.json`.
 //!
 //! ```sh
 //! cargo run --release --example compress                 # a quick 1 000-grain cylinder
@@ -12,11 +13,12 @@
 
 use std::path::PathBuf;
 
-use crackle::experiment::{prepare, run};
-use crackle::io::write_run;
+use crackle::compression::NoObserver;
+use crackle::experiment::prepare;
 use crackle::progress::Silent;
 use crackle::sample::sediment;
-use crackle::telemetry::Telemetry;
+use crackle::session::{SessionOptions, compress};
+use crackle::telemetry::open_recording;
 use crackle::{Config, Overrides};
 
 fn main() -> anyhow::Result<()> {
@@ -27,23 +29,31 @@ fn main() -> anyhow::Result<()> {
         [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.04\n";
     let config = Config::resolve(Some(("example", text)), &Overrides::default())?;
     let (packing, _) = sediment(&config, &mut Silent);
-    let mut compression = prepare(&packing, &config)?;
-    println!(
-        "{} grains, {} beams, dt = {:.3e} s",
-        packing.len(),
-        compression.engine.net().len(),
-        compression.engine.dt()
-    );
+    let compression = prepare(&packing, &config)?;
 
     std::fs::create_dir_all(&out)?;
-    let rec = rerun::RecordingStreamBuilder::new("crackle").save(out.join("run.rrd"))?;
-    let mut telemetry = Telemetry::new(rec, &compression, 200, &config)?;
-    let result = run(&mut compression, &mut Silent, &mut telemetry);
-    write_run(&out, &result)?;
-    telemetry.finish(&result)?;
+    let rec = open_recording(Some(&out.join("run.rrd")), None, false)?;
+    let options = SessionOptions {
+        frames: 200,
+        note: |m| println!("{m}"),
+        warn: |m| eprintln!("warning: {m}"),
+        ..Default::default()
+    };
+    let outcome = compress(
+        &packing,
+        compression,
+        &out,
+        rec,
+        &options,
+        &mut Silent,
+        &mut NoObserver,
+    )?;
 
-    let s = &result.summary;
+    let s = &outcome.result.summary;
     println!("{}; {:.1} s", s.line(), s.wall_secs);
-    println!("tables, summary.json and run.rrd in {}", out.display());
+    println!(
+        "tables, summary.json, elastic_check.json and run.rrd in {}",
+        out.display()
+    );
     Ok(())
 }

@@ -95,6 +95,13 @@ pub enum Error {
     /// checkpoint).
     #[error("{0}")]
     Interrupted(String),
+    /// The recording could not take what was logged.
+    #[error("the recording: {0}")]
+    Recording(String),
+    /// A run stopped because what watched it failed (its recording, its checkpoint);
+    /// everything up to that point was written.
+    #[error("{0}")]
+    Stopped(String),
 }
 
 // Not `#[from]`: that would make the Delaunay error the source as well, and a report of the

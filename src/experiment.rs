@@ -241,15 +241,16 @@ pub fn prepare(packing: &Packing, config: &Config) -> Result<Compression, Error>
     Compression::new(packing, config)
 }
 
-/// Runs the compression and analyses it.
+/// Runs the compression and analyses it; an observer's error ends the run (see
+/// [`Compression::run`]).
 pub fn run(
     compression: &mut Compression,
     progress: &mut dyn Progress,
     observer: &mut dyn Observer,
-) -> RunResult {
+) -> Result<RunResult, Error> {
     let started = std::time::Instant::now();
-    let record = compression.run(progress, observer);
-    analyze(record, started.elapsed().as_secs_f64())
+    let record = compression.run(progress, observer)?;
+    Ok(analyze(record, started.elapsed().as_secs_f64()))
 }
 
 /// The analysis of a run's record (bursts, fragments, band, curve reading).

@@ -523,7 +523,7 @@ impl<'a> ExplicitProbe<'a> {
 }
 
 impl Observer for ExplicitProbe<'_> {
-    fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) {
+    fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) -> Result<(), Error> {
         if self.at_check.is_none() && run.strain() >= self.check_strain {
             let u = run
                 .engine
@@ -541,11 +541,11 @@ impl Observer for ExplicitProbe<'_> {
         {
             self.first_break = Some((run.strain_at(b.step as f64), b.beam as usize));
         }
-        self.inner.step(run, breaks);
+        self.inner.step(run, breaks)
     }
 
-    fn record(&mut self, run: &Compression, point: &StressPoint) {
-        self.inner.record(run, point);
+    fn record(&mut self, run: &Compression, point: &StressPoint) -> Result<(), Error> {
+        self.inner.record(run, point)
     }
 
     fn stop_requested(&mut self) -> bool {

@@ -5,8 +5,9 @@
 //! granular materials under compression", PRE 88, 062207 (2013).
 //!
 //! The flow: `sample` (sequential sedimentation) → bonds → simulation → bursts → analysis →
-//! outputs. Physics modules take and return plain data; [`io`] and the command line are the
-//! outer ring that touches files, and telemetry is the only place that will know Rerun.
+//! outputs. Physics modules take and return plain data; [`io`], [`session`] (a whole run
+//! with its files) and the command line are the outer ring that touches files, and
+//! [`telemetry`] is the only place that knows Rerun.
 
 #![warn(missing_docs)]
 
@@ -27,6 +28,7 @@ pub mod outdir;
 pub mod progress;
 pub mod reproduction;
 pub mod sample;
+pub mod session;
 pub mod telemetry;
 
 pub use config::{Config, Overrides, Preset};

@@ -4,12 +4,12 @@
 //! whose beams all broke (or that never had one) is a fragment too. Fragments are listed by
 //! decreasing mass; the first two are the "residues".
 //!
-//! The damage band is the material outside the two residues, taken at the grains' initial
-//! positions (the reassembled sample of the paper's Fig. 4). Its plane is the principal plane
-//! of the mass-weighted positions: the normal `n` is the eigenvector of the smallest
-//! eigenvalue `λ_min` of their covariance. The band's angle to the load axis `z` is
-//! `asin |n_z|` (0° for a vertical band, 90° for a horizontal one) and its width is that of a
-//! uniform slab with the same spread, `w = √(12 λ_min)`, reported in mean grain diameters.
+//! The damage band is the slab between the two residues, taken at the grains' initial
+//! positions (the reassembled sample of the paper's Fig. 4): its plane is the one across which
+//! the residues lie farthest apart, its angle to the load axis `z` is `asin |n_z|` (0° for a
+//! vertical band, 90° for a horizontal one), its width the distance across the plane over
+//! which the grains outside the residues hold at least half the mass ([`damage_band`];
+//! docs/model-choices.md, "How the band is measured").
 
 use nalgebra::Vector3;
 use serde::Serialize;

@@ -60,7 +60,7 @@ pub fn run(args: CheckElasticArgs) -> Result<()> {
     }
     let mut inner = NoObserver;
     let mut probe = ExplicitProbe::new(&mut inner, implicit.check_strain, true);
-    let record = c.run(&mut reporter, &mut probe);
+    let record = c.run(&mut reporter, &mut probe)?;
     let report = implicit.compare(&c, &record.curve, &probe);
     let stage = outdir::make_staging(&args.out, args.force)?;
     crackle::io::write_atomic(

@@ -18,7 +18,6 @@ use serde::{Deserialize, Serialize};
 
 use super::Common;
 use super::progress::Reporter;
-use super::run::{RunOptions, compress};
 
 #[derive(Debug, Args)]
 pub struct EnsembleArgs {
@@ -311,39 +310,29 @@ fn run_sample(job: &Job, options: &SampleOptions) -> Result<String> {
     };
     crackle::io::write_packing(dir, &packing, &meta)?;
     let compression = crackle::experiment::prepare(&packing, &config)?;
-    let rec = if options.no_recording {
-        None
-    } else {
-        let path = dir.join("run.rrd");
-        let sink = rerun::sink::FileSink::new(&path).map_err(|e| crackle::Error::Io {
-            path: path.clone(),
-            message: format!("cannot start the recording: {e}"),
-        })?;
-        Some(
-            rerun::RecordingStreamBuilder::new(crackle::telemetry::blueprint::APPLICATION_ID)
-                .set_sinks(vec![Box::new(sink) as Box<dyn rerun::sink::LogSink>])?,
-        )
-    };
-    let run_options = RunOptions {
+    let file = (!options.no_recording).then(|| dir.join("run.rrd"));
+    let rec = crackle::telemetry::open_recording(file.as_deref(), None, false)?;
+    // Several samples at once: their progress lines say enough; an ensemble starts its samples
+    // afresh instead of resuming them.
+    let session = crackle::session::SessionOptions {
         frames: options.frames,
         elastic_check: !options.no_elastic_check,
-        quiet: true,
-        label: sample_dir_name(0),
         checkpoints: false,
+        ..Default::default()
     };
-    let outcome = compress(
-        &config,
+    let outcome = crackle::session::compress(
         &packing,
         compression,
         dir,
         rec,
-        &run_options,
+        &session,
         progress.as_mut(),
+        &mut crackle::compression::NoObserver,
     )?;
     if let Some(d) = outcome.divergence {
         return Err(crackle::Error::Diverged(d.to_string()).into());
     }
-    let s = outcome.summary;
+    let s = outcome.result.summary;
     write_json(
         &dir.join(DONE),
         &Done {

@@ -3,25 +3,14 @@
 //! recording into one directory.
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
-use crackle::Config;
-use crackle::compression::{
-    Compression, Divergence, NoObserver, Observer, StopReason, StressPoint,
-};
-use crackle::engine::BeamBreak;
-use crackle::experiment::Summary;
-use crackle::implicit::{ExplicitProbe, ImplicitCheck};
-use crackle::io::{read_packing, write_atomic, write_json, write_run};
+use crackle::io::{read_packing, write_json};
 use crackle::outdir;
-use crackle::progress::Progress;
-use crackle::sample::Packing;
 use crackle::sample::sediment;
-use crackle::telemetry::Telemetry;
+use crackle::session::{Outcome, SessionOptions, checkpoint_path, compress};
 
 use super::Common;
 use super::progress::Reporter;
@@ -54,34 +43,11 @@ impl SinkArgs {
     /// The recording stream with every sink asked for (the file sink writing to `file`), or
     /// `None` if there is none.
     pub(super) fn open(&self, file: Option<&Path>) -> Result<Option<rerun::RecordingStream>> {
-        use rerun::sink::{FileSink, GrpcSink, LogSink};
-        let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
-        if let Some(path) = file {
-            let sink = FileSink::new(path).map_err(|e| crackle::Error::Io {
-                path: path.to_path_buf(),
-                message: format!("cannot start the recording: {e}"),
-            })?;
-            sinks.push(Box::new(sink));
-        }
-        if let Some(url) = &self.connect {
-            let uri = url.parse().map_err(|e| {
-                crackle::Error::Setup(format!("--connect {url}: not a Rerun viewer URL ({e})"))
-            })?;
-            sinks.push(Box::new(GrpcSink::new(uri)));
-        }
-        if self.stdout {
-            let sink = FileSink::stdout().map_err(|e| crackle::Error::Io {
-                path: "<stdout>".into(),
-                message: format!("cannot stream the recording: {e}"),
-            })?;
-            sinks.push(Box::new(sink));
-        }
-        if sinks.is_empty() {
-            return Ok(None);
-        }
-        let rec = rerun::RecordingStreamBuilder::new(crackle::telemetry::blueprint::APPLICATION_ID)
-            .set_sinks(sinks)?;
-        Ok(Some(rec))
+        Ok(crackle::telemetry::open_recording(
+            file,
+            self.connect.as_deref(),
+            self.stdout,
+        )?)
     }
 }
 
@@ -155,13 +121,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     // Bad input stops here, before any directory is made for the run.
     let compression = crackle::experiment::prepare(&packing, &config)?;
     let stage = outdir::make_staging(&out, args.force)?;
-    let options = RunOptions {
-        frames: args.frames,
-        elastic_check: !args.no_elastic_check,
-        quiet: args.quiet,
-        label: "run".into(),
-        checkpoints: true,
-    };
+    let options = session_options(args.frames, !args.no_elastic_check, args.quiet);
     // A recording named by --save is written beside its name and renamed with the run.
     let file = args
         .sinks
@@ -175,15 +135,15 @@ pub fn run(args: RunArgs) -> Result<()> {
         let _ = std::fs::remove_dir_all(&stage);
     })?;
     let outcome = compress(
-        &config,
         &packing,
         compression,
         &stage,
         rec,
         &options,
         &mut reporter,
+        &mut super::signals::OnSignal::default(),
     )
-    .map_err(|e| left_in(e, &stage, &out))?;
+    .map_err(|e| left_in(e.into(), &stage, &out))?;
     finish(
         &outcome,
         &stage,
@@ -192,6 +152,21 @@ pub fn run(args: RunArgs) -> Result<()> {
         save.as_deref(),
         file.as_deref(),
     )
+}
+
+/// How `crackle run` runs a session: its lines prefixed `run:` unless `quiet`, warnings always.
+fn session_options(frames: u64, elastic_check: bool, quiet: bool) -> SessionOptions {
+    SessionOptions {
+        frames,
+        elastic_check,
+        checkpoints: true,
+        note: if quiet {
+            |_| {}
+        } else {
+            |m| eprintln!("run: {m}")
+        },
+        warn: |m| eprintln!("crackle: warning: {m}"),
+    }
 }
 
 /// Says, after an error, where the run's partial output is and that `out` was not touched.
@@ -257,7 +232,7 @@ fn finish(
     if !quiet {
         eprintln!(
             "run: {}; {:.1} s -> {}",
-            outcome.summary.line(),
+            outcome.result.summary.line(),
             started.elapsed().as_secs_f64(),
             dir.display()
         );
@@ -274,213 +249,6 @@ fn interrupted(step: u64, dir: &Path) -> anyhow::Error {
         dir.display()
     ))
     .into()
-}
-
-/// How a run handed to [`compress`] ended (its errors apart).
-pub(super) struct Outcome {
-    /// The run's summary.
-    pub summary: Summary,
-    /// Where the numerics blew up, if they did (the outputs hold everything before).
-    pub divergence: Option<Divergence>,
-    /// The step at which a signal stopped it (its checkpoint is written), if one did.
-    pub interrupted_at: Option<u64>,
-}
-
-/// How [`compress`] runs.
-pub(super) struct RunOptions {
-    /// Particle frames of the recording.
-    pub frames: u64,
-    /// Whether to do the implicit elastic check.
-    pub elastic_check: bool,
-    /// No progress lines.
-    pub quiet: bool,
-    /// Prefix of the progress lines.
-    pub label: String,
-    /// Whether to write checkpoints (`compression.checkpoint_every`, and when interrupted by
-    /// SIGINT or SIGTERM) to `out/checkpoint.bin`.
-    pub checkpoints: bool,
-}
-
-/// The checkpoint file of a run directory.
-pub(super) fn checkpoint_path(dir: &Path) -> PathBuf {
-    dir.join(outdir::CHECKPOINT)
-}
-
-/// Writes the checkpoint of `c` (the sample `packing`, settings `config`) to `path`.
-fn write_checkpoint(
-    path: &Path,
-    config: &Config,
-    packing: &Packing,
-    c: &Compression,
-) -> Result<()> {
-    let bytes = crackle::checkpoint::encode(&crackle::checkpoint::Checkpoint {
-        crackle_version: env!("CARGO_PKG_VERSION").into(),
-        config_toml: config.to_toml(),
-        packing: packing.clone(),
-        state: c.state(),
-    });
-    write_atomic(path, &bytes)?;
-    Ok(())
-}
-
-/// Wraps the run's observers: asks the run to stop on SIGINT or SIGTERM and writes the
-/// periodic checkpoints.
-struct Guard<'a> {
-    inner: &'a mut dyn Observer,
-    signal: Arc<AtomicBool>,
-    checkpoint: Option<(PathBuf, u64)>,
-    config: &'a Config,
-    packing: &'a Packing,
-    failed: bool,
-}
-
-impl Observer for Guard<'_> {
-    fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) {
-        self.inner.step(run, breaks);
-    }
-
-    fn record(&mut self, run: &Compression, point: &StressPoint) {
-        self.inner.record(run, point);
-        // On the recorded steps only, so that the checkpoint holds the whole curve so far.
-        if let Some((path, every)) = &self.checkpoint
-            && *every > 0
-            && run.step_count() > 0
-            && run.step_count().is_multiple_of(*every)
-            && let Err(e) = write_checkpoint(path, self.config, self.packing, run)
-            && !self.failed
-        {
-            self.failed = true;
-            eprintln!("crackle: warning: cannot write the checkpoint: {e:#}");
-        }
-    }
-
-    fn stop_requested(&mut self) -> bool {
-        self.signal.load(Ordering::Relaxed) || self.inner.stop_requested()
-    }
-}
-
-/// Compresses `packing` (set up as `compression`) with `config`: the implicit check, the
-/// recording to `rec` with the default blueprint, the run, and every table, `summary.json`
-/// and `elastic_check.json` into `out`. Returns how the run ended: the summary, the
-/// diagnostic if the numerics blew up (the outputs then hold everything up to that step), the
-/// step of an interruption (the checkpoint then written).
-pub(super) fn compress(
-    config: &Config,
-    packing: &Packing,
-    compression: Compression,
-    out: &Path,
-    rec: Option<rerun::RecordingStream>,
-    options: &RunOptions,
-    reporter: &mut dyn Progress,
-) -> Result<Outcome> {
-    let label = &options.label;
-    if !options.quiet {
-        eprintln!(
-            "{label}: {} grains, {} beams, dt = {:.3e} s, top layer at {:.3} m/s",
-            packing.len(),
-            compression.engine.net().len(),
-            compression.engine.dt(),
-            compression.schedule.v0
-        );
-    }
-    let mut c = compression;
-    crackle::io::write_config(out, config)?;
-    let implicit = if options.elastic_check {
-        let check = ImplicitCheck::new(&c, config.compression.elastic_check_fraction)?;
-        if !options.quiet {
-            eprintln!(
-                "{label}: implicit check: E = {:.3} GPa, first break predicted at ε = {:.6} ({} unknowns, factorised in {:.2} s)",
-                check.solution.modulus_pa * 1e-9,
-                check.predicted.map_or(f64::NAN, |p| p.0),
-                check.solution.dofs,
-                check.solution.factor_secs
-            );
-        }
-        Some(check)
-    } else {
-        None
-    };
-    if let Some(k) = &implicit {
-        // The implicit side now, so that a run killed outright and resumed from its staging
-        // directory still has it; the explicit side replaces it when the run ends.
-        let early = crackle::implicit::compare(
-            &k.solution,
-            k.predicted,
-            &[],
-            None,
-            None,
-            k.check_strain,
-            c.strain_at(c.schedule.ramp_steps as f64),
-        );
-        write_json(&out.join("elastic_check.json"), &early)?;
-    }
-    let mut telemetry = match rec {
-        None => None,
-        Some(rec) => {
-            crackle::telemetry::blueprint::send_default(&rec)
-                .map_err(|e| anyhow::anyhow!("cannot send the viewer layout: {e}"))?;
-            Some(Telemetry::new(rec, &c, options.frames, config)?)
-        }
-    };
-    if let (Some(t), Some(check)) = (telemetry.as_mut(), &implicit) {
-        t.log_implicit(&c, check)?;
-    }
-    let mut no_observer = NoObserver;
-    let inner: &mut dyn crackle::compression::Observer = match telemetry.as_mut() {
-        Some(t) => t,
-        None => &mut no_observer,
-    };
-    // From here a signal stops the run at the end of a step, with its checkpoint.
-    let graceful = options.checkpoints.then(super::signals::Graceful::begin);
-    let signal = graceful
-        .as_ref()
-        .map_or_else(|| Arc::new(AtomicBool::new(false)), |g| g.flag());
-    let mut guard = Guard {
-        inner,
-        signal,
-        checkpoint: options
-            .checkpoints
-            .then(|| (checkpoint_path(out), config.compression.checkpoint_every)),
-        config,
-        packing,
-        failed: false,
-    };
-    let observer: &mut dyn crackle::compression::Observer = &mut guard;
-    let (result, check) = match &implicit {
-        Some(k) => {
-            let mut probe = ExplicitProbe::new(observer, k.check_strain, false);
-            let r = crackle::experiment::run(&mut c, reporter, &mut probe);
-            let check = k
-                .compare(&c, &r.record.curve, &probe)
-                .with_curve_modulus(r.summary.youngs_modulus_pa);
-            (r, Some((check, probe.at_check)))
-        }
-        None => (crackle::experiment::run(&mut c, reporter, observer), None),
-    };
-    write_run(out, &result)?;
-    let interrupted = result.record.stop == StopReason::Interrupted;
-    if options.checkpoints {
-        if interrupted {
-            write_checkpoint(&checkpoint_path(out), config, packing, &c)?;
-        } else {
-            // A finished run has nothing to resume.
-            let _ = std::fs::remove_file(checkpoint_path(out));
-        }
-    }
-    if let Some((check, at_check)) = &check {
-        write_json(&out.join("elastic_check.json"), check)?;
-        if let Some(t) = &telemetry {
-            t.log_elastic_check(&c, check, at_check.as_ref())?;
-        }
-    }
-    if let Some(t) = telemetry.as_mut() {
-        t.finish(&result)?;
-    }
-    Ok(Outcome {
-        summary: result.summary,
-        divergence: c.divergence.clone(),
-        interrupted_at: (interrupted && options.checkpoints).then(|| c.step_count()),
-    })
 }
 
 /// The implicit check of the first part of a resumed run compares its modulus with the curve
@@ -557,16 +325,18 @@ fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
         .into());
     }
     let rec = args.sinks.open(file.as_deref())?;
-    let options = RunOptions {
-        frames: args.frames,
-        // The check needs the run from its start; elastic_check.json of the first part stays.
-        elastic_check: false,
-        quiet: args.quiet,
-        label: "run".into(),
-        checkpoints: true,
-    };
-    let outcome = compress(&config, &ckpt.packing, c, dir, rec, &options, &mut reporter)?;
-    refresh_elastic_check(dir, outcome.summary.youngs_modulus_pa)?;
+    // The check needs the run from its start; elastic_check.json of the first part stays.
+    let options = session_options(args.frames, false, args.quiet);
+    let outcome = compress(
+        &ckpt.packing,
+        c,
+        dir,
+        rec,
+        &options,
+        &mut reporter,
+        &mut super::signals::OnSignal::default(),
+    )?;
+    refresh_elastic_check(dir, outcome.result.summary.youngs_modulus_pa)?;
     if outdir::staging_of(dir)?.is_some() {
         // A run killed while staging: it ends where it was asked to.
         return finish(&outcome, dir, started, args.quiet, None, file.as_deref());
@@ -580,7 +350,7 @@ fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
     if !args.quiet {
         eprintln!(
             "run: {}; {:.1} s -> {}",
-            outcome.summary.line(),
+            outcome.result.summary.line(),
             started.elapsed().as_secs_f64(),
             dir.display()
         );

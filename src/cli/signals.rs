@@ -62,14 +62,20 @@ impl Graceful {
         Graceful(Arc::clone(stop()))
     }
 
-    /// The flag a signal sets.
-    pub fn flag(&self) -> Arc<AtomicBool> {
-        Arc::clone(&self.0)
+    /// Whether a signal has asked the run to stop.
+    pub fn requested(&self) -> bool {
+        self.0.load(Ordering::Relaxed)
     }
 }
 
-impl Drop for Graceful {
-    fn drop(&mut self) {
-        GRACEFUL.store(false, Ordering::SeqCst);
+/// The observer through which SIGINT and SIGTERM stop a session's run at the end of a step,
+/// with its checkpoint: armed at the run's first step (a signal before it, during the set-up
+/// or the implicit check, ends the command at once), disarmed when dropped.
+#[derive(Default)]
+pub struct OnSignal(Option<Graceful>);
+
+impl crackle::compression::Observer for OnSignal {
+    fn stop_requested(&mut self) -> bool {
+        self.0.get_or_insert_with(Graceful::begin).requested()
     }
 }

@@ -126,12 +126,18 @@ pub struct CompressionState {
 }
 
 /// Sees the run as it goes (the telemetry's entry point). Every method has an empty default.
-/// `Send`, so that the run can go on a worker of the thread pool.
+/// `Send`, so that the run can go on a worker of the thread pool. An error ends the run at
+/// that step: [`Compression::run`] returns it, and the compression keeps its state up to
+/// there ([`Compression::record`], [`Compression::state`]).
 pub trait Observer: Send {
     /// After every step, with the beams that broke in it.
-    fn step(&mut self, _run: &Compression, _breaks: &[BeamBreak]) {}
+    fn step(&mut self, _run: &Compression, _breaks: &[BeamBreak]) -> Result<(), Error> {
+        Ok(())
+    }
     /// After every recorded row of the stress–strain curve.
-    fn record(&mut self, _run: &Compression, _point: &StressPoint) {}
+    fn record(&mut self, _run: &Compression, _point: &StressPoint) -> Result<(), Error> {
+        Ok(())
+    }
     /// Whether the run should stop now (e.g. on a signal). Default: never.
     fn stop_requested(&mut self) -> bool {
         false
@@ -335,6 +341,11 @@ impl Compression {
             breaks: Vec::new(),
             divergence: None,
         })
+    }
+
+    /// The resolved settings it was set up with.
+    pub fn config(&self) -> &Config {
+        &self.config
     }
 
     /// Cross-section `π D0²/4`, m².
@@ -583,12 +594,16 @@ impl Compression {
     }
 
     /// Runs until the stop rule ends it, reporting progress in strain (`max_strain` = 100 %)
-    /// and handing every step to `observer`.
+    /// and handing every step to `observer`; ends early with the observer's first error.
     ///
     /// The steps run on a worker of the current thread pool, not on the calling thread: a
     /// step has several parallel loops, and each one started from outside the pool would
     /// hand its work to a sleeping worker and wait to be woken (≈ 10 % of a one-thread step).
-    pub fn run(&mut self, progress: &mut dyn Progress, observer: &mut dyn Observer) -> RunRecord {
+    pub fn run(
+        &mut self,
+        progress: &mut dyn Progress,
+        observer: &mut dyn Observer,
+    ) -> Result<RunRecord, Error> {
         rayon::scope(|_| self.run_on_this_thread(progress, observer))
     }
 
@@ -597,34 +612,43 @@ impl Compression {
         &mut self,
         progress: &mut dyn Progress,
         observer: &mut dyn Observer,
-    ) -> RunRecord {
+    ) -> Result<RunRecord, Error> {
         let total = (self.max_strain / self.schedule.strain_per_step).ceil() as u64
             + self.schedule.ramp_steps / 2;
         progress.start("compression", total);
         if self.curve.is_empty() {
             let p = self.point();
             self.curve.push(p);
-            observer.record(self, &p);
+            observer.record(self, &p)?;
         }
         let report_every = (total / 1000).max(1);
         let stop = loop {
             let new = self.step();
-            observer.step(self, &new);
             if self.divergence.is_none() {
                 self.breaks.extend_from_slice(&new);
             }
+            // An observer's error ends the run once this step's own bookkeeping is done (its
+            // row of the curve included), so that what is kept, and a checkpoint of it, is
+            // the state after a whole step.
+            let mut seen = observer.step(self, &new);
             let on_grid = self.engine.steps().is_multiple_of(self.record_every);
             if on_grid {
                 self.check_numerics();
             }
-            let stop = self
-                .stop_reason()
-                .or_else(|| observer.stop_requested().then_some(StopReason::Interrupted));
+            let stop = self.stop_reason().or_else(|| {
+                (seen.is_err() || observer.stop_requested()).then_some(StopReason::Interrupted)
+            });
             if (on_grid || stop.is_some()) && self.divergence.is_none() {
                 // Kept first, so that an observer sees the curve with this row in it.
                 let p = self.point();
                 self.curve.push(p);
-                observer.record(self, &p);
+                if seen.is_ok() {
+                    seen = observer.record(self, &p);
+                }
+            }
+            if let Err(e) = seen {
+                progress.finish();
+                return Err(e);
             }
             if self.engine.steps().is_multiple_of(report_every) {
                 progress.set(
@@ -643,7 +667,7 @@ impl Compression {
             }
         };
         progress.finish();
-        self.record(stop)
+        Ok(self.record(stop))
     }
 
     /// The record of the run so far, ended by `stop`.

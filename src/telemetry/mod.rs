@@ -48,7 +48,7 @@ mod finish;
 pub mod read;
 
 use nalgebra::Vector3;
-use rerun::RecordingStream;
+pub use rerun::RecordingStream;
 
 use crate::Config;
 use crate::analysis::bursts::{Burst, BurstGrouper};
@@ -384,16 +384,59 @@ impl Drop for Telemetry {
     }
 }
 
+/// A recording stream with every sink asked for: the file `file`, a viewer at `connect` (a
+/// Rerun URL), standard output; `None` if there is none.
+pub fn open_recording(
+    file: Option<&std::path::Path>,
+    connect: Option<&str>,
+    stdout: bool,
+) -> Result<Option<RecordingStream>, crate::Error> {
+    use rerun::sink::{FileSink, GrpcSink, LogSink};
+    let mut sinks: Vec<Box<dyn LogSink>> = Vec::new();
+    if let Some(path) = file {
+        let sink = FileSink::new(path).map_err(|e| crate::Error::Io {
+            path: path.to_path_buf(),
+            message: format!("cannot start the recording: {e}"),
+        })?;
+        sinks.push(Box::new(sink));
+    }
+    if let Some(url) = connect {
+        let uri = url.parse().map_err(|e| {
+            crate::Error::Setup(format!("--connect {url}: not a Rerun viewer URL ({e})"))
+        })?;
+        sinks.push(Box::new(GrpcSink::new(uri)));
+    }
+    if stdout {
+        let sink = FileSink::stdout().map_err(|e| crate::Error::Io {
+            path: "<stdout>".into(),
+            message: format!("cannot stream the recording: {e}"),
+        })?;
+        sinks.push(Box::new(sink));
+    }
+    if sinks.is_empty() {
+        return Ok(None);
+    }
+    let rec = rerun::RecordingStreamBuilder::new(blueprint::APPLICATION_ID).set_sinks(sinks)?;
+    Ok(Some(rec))
+}
+
 /// The longest a recording's final flush may take (what is still queued at the end of a run
 /// is written in well under a second; a writer that has failed never answers).
 pub const FLUSH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(20);
 
+// Here, not beside the error: the library's error module knows nothing of Rerun.
+impl From<TelemetryError> for crate::Error {
+    fn from(e: TelemetryError) -> Self {
+        crate::Error::Recording(e.to_string())
+    }
+}
+
 impl Observer for Telemetry {
-    fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) {
+    fn step(&mut self, run: &Compression, breaks: &[BeamBreak]) -> Result<(), crate::Error> {
         let step = run.step_count();
         // The burst table's own rule: a gap of t_c or more ends a burst.
         if let Some(burst) = self.grouper.close_before(step, |n| run.strain_at(n)) {
-            let _ = self.close_burst(burst);
+            self.close_burst(burst)?;
         }
         if let Some(joined) = self.grouper.add(step, breaks) {
             self.set_time_at(run.step_count());
@@ -405,31 +448,32 @@ impl Observer for Telemetry {
                 .map(|b| b.midpoint.map(|x| x as f32))
                 .collect();
             let c = burst_colour(joined.id as u64);
-            let _ = self.rec.log(
+            self.rec.log(
                 entities::BREAKS,
                 &rerun::Points3D::new(new)
                     .with_radii([self.break_radius])
                     .with_colors([rerun::Color::from_rgb(c[0], c[1], c[2])]),
-            );
+            )?;
             if !self.first_break_logged {
                 self.first_break_logged = true;
-                let _ = self.rec.log(
+                self.rec.log(
                     entities::LOG,
                     &rerun::TextLog::new(format!(
                         "first break at strain {:.5}, stress {:.2} MPa",
                         run.strain(),
                         run.stress() * 1e-6
                     )),
-                );
+                )?;
             }
         }
         if step.is_multiple_of(self.frame_every) {
             self.set_time_at(run.step_count());
-            let _ = self.log_positions(&run.engine.bodies().motion.pos);
+            self.log_positions(&run.engine.bodies().motion.pos)?;
         }
+        Ok(())
     }
 
-    fn record(&mut self, run: &Compression, p: &StressPoint) {
+    fn record(&mut self, run: &Compression, p: &StressPoint) -> Result<(), crate::Error> {
         self.set_time_at(run.step_count());
         self.max_stress = self.max_stress.max(p.stress_pa);
         // The implicit line while it is still comparable with the curve (it is linear; the
@@ -437,23 +481,21 @@ impl Observer for Telemetry {
         if let Some(e) = self.implicit_modulus
             && e * p.strain <= 1.5 * self.max_stress.max(0.0) + f64::MIN_POSITIVE
         {
-            let _ = self.rec.log(
+            self.rec.log(
                 entities::IMPLICIT_STRESS,
                 &rerun::Scalars::new([e * p.strain * 1e-6]),
-            );
+            )?;
         }
-        let _ = self
-            .rec
-            .log(entities::STRESS, &rerun::Scalars::new([p.stress_pa * 1e-6]));
-        let _ = self
-            .rec
-            .log(entities::DAMAGE, &rerun::Scalars::new([p.damage]));
-        let _ = self
-            .rec
-            .log(entities::STRAIN, &rerun::Scalars::new([p.strain]));
-        let _ = self.rec.log(
+        self.rec
+            .log(entities::STRESS, &rerun::Scalars::new([p.stress_pa * 1e-6]))?;
+        self.rec
+            .log(entities::DAMAGE, &rerun::Scalars::new([p.damage]))?;
+        self.rec
+            .log(entities::STRAIN, &rerun::Scalars::new([p.strain]))?;
+        self.rec.log(
             entities::KINETIC_ENERGY,
             &rerun::Scalars::new([p.kinetic_energy_j]),
-        );
+        )?;
+        Ok(())
     }
 }

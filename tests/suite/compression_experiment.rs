@@ -35,7 +35,7 @@ pub fn tiny_config(threads: usize) -> Config {
     .unwrap()
 }
 
-fn tiny_packing() -> &'static Packing {
+pub fn tiny_packing() -> &'static Packing {
     static P: OnceLock<Packing> = OnceLock::new();
     P.get_or_init(|| sediment(&tiny_config(0), &mut crackle::progress::Silent).0)
 }
@@ -55,7 +55,9 @@ fn run_with(threads: usize, simd: crackle::engine::Simd) -> RunResult {
         let packing = tiny_packing();
         let mut c = prepare(packing, &config).unwrap();
         c.engine.set_simd(simd);
-        let record = c.run(&mut crackle::progress::Silent, &mut NoObserver);
+        let record = c
+            .run(&mut crackle::progress::Silent, &mut NoObserver)
+            .unwrap();
         // The strain of the ramp-then-constant loading, in closed form, is where the top
         // layer actually is.
         assert!(c.schedule.ramp_steps > 0 && c.step_count() > c.schedule.ramp_steps);

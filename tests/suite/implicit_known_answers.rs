@@ -355,7 +355,7 @@ fn explicit_matches_implicit(extra: &str) {
     let implicit = crackle::implicit::ImplicitCheck::new(&c, 0.5).unwrap();
     let mut inner = crackle::compression::NoObserver;
     let mut probe = crackle::implicit::ExplicitProbe::new(&mut inner, implicit.check_strain, true);
-    let record = c.run(&mut crackle::progress::Silent, &mut probe);
+    let record = c.run(&mut crackle::progress::Silent, &mut probe).unwrap();
     let check = implicit.compare(&c, &record.curve, &probe);
     assert!(check.modulus_rel_diff < 0.02, "{check:?}");
     assert!(check.displacement_rel_l2 < 0.05, "{check:?}");

@@ -22,4 +22,5 @@ mod packing_has_no_overlaps;
 mod powerlaw_fits;
 mod radius_density_matches_analytic;
 mod reliability;
+mod session_keeps_a_failed_run;
 mod thread_count_determinism;
