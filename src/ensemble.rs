@@ -114,35 +114,57 @@ pub struct SampleData {
 
 /// Scalars of a sample's `summary.json` for the reproduction table (NaN where a summary of
 /// an older crackle lacks them).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
 pub struct SampleScalars {
     /// Grains.
+    #[serde(default)]
     pub particles: usize,
     /// Stress at the end, Pa.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub final_stress_pa: f64,
     /// Mass fraction of the largest fragment.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub largest_fragment_mass_fraction: f64,
     /// Mass fraction of the second fragment.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub second_fragment_mass_fraction: f64,
     /// Intact beams tying the largest fragment's two clamped layers together (NaN when the
     /// sample has split).
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub largest_fragment_bridge_beams: f64,
     /// Band width, mean diameters.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub band_width_diameters: f64,
     /// Fraction of the broken beams inside the band's slab.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub band_localization: f64,
     /// Fraction of the mass inside the band's slab.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub band_slab_mass_fraction: f64,
     /// Median local angle of the band's mid-surface to the load axis, degrees.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub band_surface_angle_deg: f64,
     /// Fraction of the beams broken at the end.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub final_damage: f64,
     /// Size of the largest burst.
+    #[serde(default)]
     pub largest_burst: usize,
     /// Its strain.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub largest_burst_strain: f64,
     /// `ν_E`.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub nu_energy: f64,
+}
+
+fn nan() -> f64 {
+    f64::NAN
+}
+
+/// A JSON number, with `null` (how `summary.json` writes NaN, and an absent count) read as NaN.
+pub(crate) fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(<Option<f64> as serde::Deserialize>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 impl Default for SampleScalars {

@@ -35,7 +35,7 @@ mod record;
 pub use record::{RunRecord, Schedule};
 
 /// Which part of the loading a grain belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Role {
     /// Free to move.

@@ -12,10 +12,12 @@ use crate::error::{Error, Result};
 
 mod export;
 mod packing;
+mod rows;
 mod tables;
 
 pub use export::{lammps_data, vtk_polydata};
 pub use packing::{PACKING_HEADER, PackingMeta, packing_csv, read_packing, write_packing};
+pub use rows::Num;
 pub use tables::*;
 
 pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> Error {
@@ -105,70 +107,4 @@ pub fn read_config(path: &Path) -> Result<crate::Config> {
 pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<()> {
     let json = serde_json::to_string_pretty(value).expect("crackle's reports serialise");
     write_atomic(path, format!("{json}\n").as_bytes())
-}
-
-/// A float as the shortest decimal that reads back to the same bits; empty for NaN.
-pub(crate) fn num(x: f64) -> String {
-    if x.is_nan() {
-        String::new()
-    } else {
-        format!("{x}")
-    }
-}
-
-/// Reads a CSV table with the given header into rows of fields, with errors naming the
-/// file, line and column.
-pub(crate) fn read_table(path: &Path, header: &str) -> Result<Vec<Vec<String>>> {
-    let text = fs::read_to_string(path).map_err(|e| io_err(path, format!("cannot read: {e}")))?;
-    let mut lines = text.lines();
-    let found = lines.next().unwrap_or("");
-    if found.trim() != header {
-        return Err(Error::Format {
-            path: path.to_path_buf(),
-            message: format!("line 1: expected the header `{header}`, found `{found}`"),
-        });
-    }
-    let columns = header.split(',').count();
-    lines
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| {
-            let fields: Vec<String> = l.split(',').map(|f| f.trim().to_string()).collect();
-            if fields.len() != columns {
-                return Err(Error::Format {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "line {}: expected {columns} fields, found {}",
-                        i + 2,
-                        fields.len()
-                    ),
-                });
-            }
-            Ok(fields)
-        })
-        .collect()
-}
-
-pub(crate) fn field<T: std::str::FromStr>(
-    path: &Path,
-    header: &str,
-    row: &[String],
-    line: usize,
-    column: &str,
-) -> Result<T> {
-    let k = header
-        .split(',')
-        .position(|c| c == column)
-        .expect("known column");
-    let v = &row[k];
-    if v.is_empty() {
-        // An empty field is NaN for floats; other types reject it below.
-        if let Ok(x) = "NaN".parse::<T>() {
-            return Ok(x);
-        }
-    }
-    v.parse::<T>().map_err(|_| Error::Format {
-        path: path.to_path_buf(),
-        message: format!("line {line}: column {column}: expected a number, found `{v}`"),
-    })
 }

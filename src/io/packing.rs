@@ -5,7 +5,8 @@ use std::path::Path;
 use nalgebra::Vector3;
 use serde::Serialize;
 
-use super::{io_err, prepare_out_dir, write_atomic};
+use super::rows::{PackingRow, read_rows, to_csv};
+use super::{prepare_out_dir, write_atomic};
 use crate::error::{Error, Result};
 use crate::sample::{Packing, PackingStats, SedimentationReport};
 
@@ -15,13 +16,21 @@ pub const PACKING_HEADER: &str = "id,x,y,z,radius";
 /// `packing.csv`: `id,x,y,z,radius`, metres, shortest round-trip decimal form of each `f64`
 /// (so reading it back gives the same bits).
 pub fn packing_csv(packing: &Packing) -> String {
-    let mut s = String::with_capacity(packing.len() * 100);
-    s.push_str(PACKING_HEADER);
-    s.push('\n');
-    for (i, (p, r)) in packing.positions.iter().zip(&packing.radii).enumerate() {
-        s.push_str(&format!("{i},{},{},{},{}\n", p.x, p.y, p.z, r));
-    }
-    s
+    to_csv(
+        PACKING_HEADER,
+        packing
+            .positions
+            .iter()
+            .zip(&packing.radii)
+            .enumerate()
+            .map(|(i, (p, &r))| PackingRow {
+                id: i,
+                x: p.x.into(),
+                y: p.y.into(),
+                z: p.z.into(),
+                radius: r.into(),
+            }),
+    )
 }
 
 /// Metadata of a sample: what `packing.json` holds.
@@ -50,6 +59,16 @@ pub struct PackingMeta<'a> {
     pub sedimentation: &'a SedimentationReport,
 }
 
+/// What `read_packing` needs of `packing.json`: the cylinder, and the grain count as a check
+/// of the table (absent in the files of an older crackle).
+#[derive(serde::Deserialize)]
+struct SampleJson {
+    diameter_m: f64,
+    height_m: f64,
+    r_min_m: f64,
+    particles: Option<u64>,
+}
+
 /// Writes `DIR/packing.csv` and `DIR/packing.json`.
 pub fn write_packing(dir: &Path, packing: &Packing, meta: &PackingMeta) -> Result<()> {
     prepare_out_dir(dir)?;
@@ -61,84 +80,65 @@ pub fn write_packing(dir: &Path, packing: &Packing, meta: &PackingMeta) -> Resul
 /// Reads a packing back from `DIR/packing.csv` and the cylinder from `DIR/packing.json`.
 pub fn read_packing(dir: &Path) -> Result<Packing> {
     let json_path = dir.join("packing.json");
-    let meta: serde_json::Value = super::read_json(&json_path, "valid JSON")?;
-    let num = |key: &str| -> Result<f64> {
-        meta.get(key)
-            .and_then(|v| v.as_f64())
-            .filter(|v| v.is_finite() && *v > 0.0)
-            .ok_or_else(|| Error::Format {
-                path: json_path.clone(),
-                message: format!("key `{key}`: expected a positive number"),
-            })
-    };
-    let (diameter_m, height_m, r_min_m) = (num("diameter_m")?, num("height_m")?, num("r_min_m")?);
+    let meta: SampleJson = super::read_json(&json_path, "a sample's packing.json")?;
+    for (key, v) in [
+        ("diameter_m", meta.diameter_m),
+        ("height_m", meta.height_m),
+        ("r_min_m", meta.r_min_m),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Error::Format {
+                path: json_path,
+                message: format!("key `{key}`: expected a positive number, found {v}"),
+            });
+        }
+    }
+    let (diameter_m, height_m, r_min_m) = (meta.diameter_m, meta.height_m, meta.r_min_m);
 
     let csv_path = dir.join("packing.csv");
-    let mut reader = csv::Reader::from_path(&csv_path).map_err(|e| io_err(&csv_path, e))?;
-    let header = reader.headers().map_err(|e| io_err(&csv_path, e))?.clone();
-    if header.iter().collect::<Vec<_>>().join(",") != PACKING_HEADER {
-        return Err(Error::Format {
-            path: csv_path,
-            message: format!("header must be `{PACKING_HEADER}`"),
-        });
-    }
+    let rows: Vec<PackingRow> = read_rows(&csv_path, PACKING_HEADER)?;
     let mut packing = Packing {
-        positions: Vec::new(),
-        radii: Vec::new(),
+        positions: Vec::with_capacity(rows.len()),
+        radii: Vec::with_capacity(rows.len()),
         diameter_m,
         height_m,
         r_min_m,
     };
-    for (row, record) in reader.records().enumerate() {
+    for (row, cells) in rows.iter().enumerate() {
         let line = row + 2;
-        let record = record.map_err(|e| Error::Format {
+        let bad = |message: String| Error::Format {
             path: csv_path.clone(),
-            message: format!("line {line}: {e}"),
-        })?;
-        let field = |k: usize| -> Result<f64> {
-            let name = header.get(k).unwrap_or("?");
-            record
-                .get(k)
-                .and_then(|s| s.trim().parse::<f64>().ok())
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| Error::Format {
-                    path: csv_path.clone(),
-                    message: format!("line {line}: column `{name}`: expected a finite number"),
-                })
+            message: format!("line {line}: {message}"),
         };
-        if record.len() != 5 {
-            return Err(Error::Format {
-                path: csv_path.clone(),
-                message: format!("line {line}: expected 5 columns, found {}", record.len()),
-            });
+        for (name, x) in [
+            ("x", cells.x),
+            ("y", cells.y),
+            ("z", cells.z),
+            ("radius", cells.radius),
+        ] {
+            if !x.0.is_finite() {
+                return Err(bad(format!("column `{name}`: expected a finite number")));
+            }
         }
         // Grains are numbered 0, 1, 2, … in the order they settled: a duplicate or a gap is a
         // table spliced or edited by hand.
-        let id = field(0)?;
-        if id != row as f64 {
-            return Err(Error::Format {
-                path: csv_path.clone(),
-                message: format!(
-                    "line {line}: column `id`: expected {row} (ids are 0, 1, 2, … in order), \
-                     found {id}"
-                ),
-            });
+        if cells.id != row {
+            return Err(bad(format!(
+                "column `id`: expected {row} (ids are 0, 1, 2, … in order), found {}",
+                cells.id
+            )));
         }
-        let r = field(4)?;
+        let r = cells.radius.0;
         // Sedimentation draws every radius in [R_min, R_max]: 1e-9 of slack for the decimal
         // round trip.
         if r < r_min_m * (1.0 - 1e-9) {
-            return Err(Error::Format {
-                path: csv_path.clone(),
-                message: format!(
-                    "line {line}: column `radius`: {r} m is below r_min_m = {r_min_m} m of \
-                     packing.json"
-                ),
-            });
+            return Err(bad(format!(
+                "column `radius`: {r} m is below r_min_m = {r_min_m} m of packing.json"
+            )));
         }
         packing
             .positions
-            .push(Vector3::new(field(1)?, field(2)?, field(3)?));
+            .push(Vector3::new(cells.x.0, cells.y.0, cells.z.0));
         packing.radii.push(r);
     }
     if packing.is_empty() {
@@ -148,8 +148,8 @@ pub fn read_packing(dir: &Path) -> Result<Packing> {
         });
     }
     // A table cut at a line boundary reads as a smaller sample: the count in packing.json says.
-    if let Some(listed) = meta.get("particles")
-        && listed.as_u64() != Some(packing.len() as u64)
+    if let Some(listed) = meta.particles
+        && listed != packing.len() as u64
     {
         return Err(Error::Format {
             path: csv_path,

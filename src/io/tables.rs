@@ -5,8 +5,12 @@ use std::path::Path;
 
 use nalgebra::Vector3;
 
-use super::{field, num, prepare_out_dir, read_table, write_atomic, write_json};
-use crate::error::{Error, Result};
+use super::rows::{
+    BreakRow, BurstRow, BurstSeriesRow, CorrelationRow, FragmentRow, GrainRow, PooledGroupRow,
+    StressStrainRow, WindowRow, read_rows, to_csv,
+};
+use super::{prepare_out_dir, write_atomic, write_json};
+use crate::error::Result;
 
 /// Header of `stress_strain.csv` (units in docs/outputs.md).
 pub const STRESS_STRAIN_HEADER: &str =
@@ -22,29 +26,24 @@ pub const FRAGMENTS_HEADER: &str = "id,particles,mass_kg,mass_fraction,x,y,z";
 
 /// `stress_strain.csv`.
 pub fn stress_strain_csv(curve: &[crate::compression::StressPoint]) -> String {
-    let mut s = String::with_capacity(curve.len() * 120);
-    s.push_str(STRESS_STRAIN_HEADER);
-    s.push('\n');
-    for p in curve {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{}\n",
-            p.step,
-            num(p.time_s),
-            num(p.strain),
-            num(p.stress_pa),
-            num(p.damage),
-            p.broken_beams,
-            num(p.kinetic_energy_j),
-            p.contact_pairs
-        ));
-    }
-    s
+    to_csv(
+        STRESS_STRAIN_HEADER,
+        curve.iter().map(|p| StressStrainRow {
+            step: p.step,
+            time_s: p.time_s.into(),
+            strain: p.strain.into(),
+            stress_pa: p.stress_pa.into(),
+            damage: p.damage.into(),
+            broken_beams: p.broken_beams,
+            kinetic_energy_j: p.kinetic_energy_j.into(),
+            contact_pairs: p.contact_pairs,
+        }),
+    )
 }
 
 /// `breaks.csv`: one row per broken beam, in time order, with the burst it belongs to.
 pub fn breaks_csv(run: &crate::experiment::RunResult) -> String {
     let r = &run.record;
-    let dt = r.dt_secs;
     let breaks = &r.breaks;
     let mut burst_of = vec![0usize; breaks.len()];
     for b in &run.bursts {
@@ -52,55 +51,47 @@ pub fn breaks_csv(run: &crate::experiment::RunResult) -> String {
             *slot = b.id;
         }
     }
-    let mut s = String::with_capacity(breaks.len() * 160);
-    s.push_str(BREAKS_HEADER);
-    s.push('\n');
-    for (b, burst) in breaks.iter().zip(burst_of) {
-        let k = b.beam as usize;
-        let dominant = match b.dominant {
-            crate::bonds::beam::Dominant::Stretching => "stretching",
-            crate::bonds::beam::Dominant::Bending => "bending",
-        };
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{dominant},{},{burst}\n",
-            b.step,
-            num(b.step as f64 * dt),
-            num(r.strain_at(b.step as f64)),
-            b.beam,
-            r.beam_a[k],
-            r.beam_b[k],
-            num(b.midpoint[0]),
-            num(b.midpoint[1]),
-            num(b.midpoint[2]),
-            num(b.energy_j),
-        ));
-    }
-    s
+    to_csv(
+        BREAKS_HEADER,
+        breaks.iter().zip(burst_of).map(|(b, burst)| {
+            let k = b.beam as usize;
+            BreakRow {
+                step: b.step,
+                time_s: (b.step as f64 * r.dt_secs).into(),
+                strain: r.strain_at(b.step as f64).into(),
+                beam: b.beam,
+                grain_a: r.beam_a[k] as usize,
+                grain_b: r.beam_b[k] as usize,
+                x: b.midpoint[0].into(),
+                y: b.midpoint[1].into(),
+                z: b.midpoint[2].into(),
+                dominant: b.dominant,
+                energy_j: b.energy_j.into(),
+                burst,
+            }
+        }),
+    )
 }
 
 /// `bursts.csv`.
 pub fn bursts_csv(bursts: &[crate::analysis::bursts::Burst]) -> String {
-    let mut s = String::with_capacity(bursts.len() * 160);
-    s.push_str(BURSTS_HEADER);
-    s.push('\n');
-    for b in bursts {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            b.id,
-            b.size,
-            b.first_step,
-            b.last_step,
-            num(b.time_s),
-            num(b.duration_s),
-            num(b.energy_j),
-            num(b.waiting_time_s),
-            num(b.position[0]),
-            num(b.position[1]),
-            num(b.position[2]),
-            num(b.strain)
-        ));
-    }
-    s
+    to_csv(
+        BURSTS_HEADER,
+        bursts.iter().map(|b| BurstRow {
+            id: b.id,
+            size: b.size,
+            first_step: b.first_step,
+            last_step: b.last_step,
+            time_s: b.time_s.into(),
+            duration_s: b.duration_s.into(),
+            energy_j: b.energy_j.into(),
+            waiting_time_s: b.waiting_time_s.into(),
+            x: b.position[0].into(),
+            y: b.position[1].into(),
+            z: b.position[2].into(),
+            strain: b.strain.into(),
+        }),
+    )
 }
 
 /// Header of `grains.csv`: one grain a row, at its position at the start of the loading.
@@ -113,28 +104,19 @@ pub fn grains_csv(
     record: &crate::compression::RunRecord,
     fragments: &crate::analysis::fragments::Fragments,
 ) -> String {
-    use crate::compression::Role;
-    let p = &record.initial_positions;
-    let r = &record.radius;
-    let mut s = String::with_capacity(p.len() * 90);
-    s.push_str(GRAINS_HEADER);
-    s.push('\n');
-    for i in 0..p.len() {
-        let role = match record.roles[i] {
-            Role::Free => "free",
-            Role::Bottom => "bottom",
-            Role::Top => "top",
-        };
-        s.push_str(&format!(
-            "{i},{},{},{},{},{role},{}\n",
-            num(p[i].x),
-            num(p[i].y),
-            num(p[i].z),
-            num(r[i]),
-            fragments.of_grain[i]
-        ));
-    }
-    s
+    let (p, r) = (&record.initial_positions, &record.radius);
+    to_csv(
+        GRAINS_HEADER,
+        (0..p.len()).map(|i| GrainRow {
+            id: i,
+            x: p[i].x.into(),
+            y: p[i].y.into(),
+            z: p[i].z.into(),
+            radius: r[i].into(),
+            role: record.roles[i],
+            fragment: fragments.of_grain[i],
+        }),
+    )
 }
 
 /// What `grains.csv` holds: each grain's initial position (m), radius (m) and fragment id.
@@ -152,70 +134,38 @@ pub struct GrainTable {
 
 /// Reads `grains.csv`.
 pub fn read_grains(path: &Path) -> Result<GrainTable> {
-    let rows = read_table(path, GRAINS_HEADER)?;
-    let mut t = GrainTable {
-        positions: Vec::with_capacity(rows.len()),
-        radii: Vec::with_capacity(rows.len()),
-        fragment: Vec::with_capacity(rows.len()),
-        role: Vec::with_capacity(rows.len()),
-    };
-    for (i, r) in rows.iter().enumerate() {
-        let f = |c: &str| field::<f64>(path, GRAINS_HEADER, r, i + 2, c);
-        t.positions.push(Vector3::new(f("x")?, f("y")?, f("z")?));
-        t.radii.push(f("radius")?);
-        t.fragment
-            .push(field::<usize>(path, GRAINS_HEADER, r, i + 2, "fragment")?);
-        let role = field::<String>(path, GRAINS_HEADER, r, i + 2, "role")?;
-        t.role.push(match role.as_str() {
-            "free" => crate::compression::Role::Free,
-            "bottom" => crate::compression::Role::Bottom,
-            "top" => crate::compression::Role::Top,
-            other => {
-                return Err(Error::Format {
-                    path: path.to_path_buf(),
-                    message: format!(
-                        "line {}: column `role`: expected free, bottom or top, found `{other}`",
-                        i + 2
-                    ),
-                });
-            }
-        });
-    }
-    Ok(t)
+    let rows: Vec<GrainRow> = read_rows(path, GRAINS_HEADER)?;
+    Ok(GrainTable {
+        positions: rows
+            .iter()
+            .map(|r| Vector3::new(r.x.0, r.y.0, r.z.0))
+            .collect(),
+        radii: rows.iter().map(|r| r.radius.0).collect(),
+        fragment: rows.iter().map(|r| r.fragment).collect(),
+        role: rows.iter().map(|r| r.role).collect(),
+    })
 }
 
 /// The grains `(grain_a, grain_b)` of every broken beam in `breaks.csv`.
 pub fn read_broken_pairs(path: &Path) -> Result<Vec<(usize, usize)>> {
-    let rows = read_table(path, BREAKS_HEADER)?;
-    rows.iter()
-        .enumerate()
-        .map(|(i, r)| {
-            Ok((
-                field::<usize>(path, BREAKS_HEADER, r, i + 2, "grain_a")?,
-                field::<usize>(path, BREAKS_HEADER, r, i + 2, "grain_b")?,
-            ))
-        })
-        .collect()
+    let rows: Vec<BreakRow> = read_rows(path, BREAKS_HEADER)?;
+    Ok(rows.iter().map(|r| (r.grain_a, r.grain_b)).collect())
 }
 
 /// `fragments.csv`, by decreasing mass.
 pub fn fragments_csv(fragments: &crate::analysis::fragments::Fragments) -> String {
-    let mut s = String::with_capacity(fragments.list.len() * 100);
-    s.push_str(FRAGMENTS_HEADER);
-    s.push('\n');
-    for f in &fragments.list {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{}\n",
-            f.id,
-            f.particles,
-            num(f.mass_kg),
-            num(f.mass_fraction),
-            num(f.centre[0]),
-            num(f.centre[1]),
-            num(f.centre[2])
-        ));
-    }
-    s
+    to_csv(
+        FRAGMENTS_HEADER,
+        fragments.list.iter().map(|f| FragmentRow {
+            id: f.id,
+            particles: f.particles,
+            mass_kg: f.mass_kg.into(),
+            mass_fraction: f.mass_fraction.into(),
+            x: f.centre[0].into(),
+            y: f.centre[1].into(),
+            z: f.centre[2].into(),
+        }),
+    )
 }
 
 /// Writes the run's tables and `summary.json` into `dir`.
@@ -250,27 +200,24 @@ pub const BURST_SERIES_HEADER: &str = "id,strain,size,moving_average_size";
 
 /// `windows.csv` / `strain_bins.csv`.
 pub fn windows_csv(windows: &[crate::analysis::crackling::Window]) -> String {
-    let mut s = String::from(WINDOWS_HEADER);
-    s.push('\n');
-    for w in windows {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            w.index,
-            w.events,
-            num(w.mean_strain),
-            num(w.strain_lo),
-            num(w.strain_hi),
-            num(w.xi),
-            num(w.xi_se),
-            num(w.b_value),
-            num(w.mean_size),
-            num(w.mean_waiting_time_s),
-            num(w.mean_distance_d0),
-            num(w.d2),
-            num(w.d2_se)
-        ));
-    }
-    s
+    to_csv(
+        WINDOWS_HEADER,
+        windows.iter().map(|w| WindowRow {
+            index: w.index,
+            events: w.events,
+            mean_strain: w.mean_strain.into(),
+            strain_lo: w.strain_lo.into(),
+            strain_hi: w.strain_hi.into(),
+            xi: w.xi.into(),
+            xi_se: w.xi_se.into(),
+            b_value: w.b_value.into(),
+            mean_size: w.mean_size.into(),
+            mean_waiting_time_s: w.mean_waiting_time_s.into(),
+            mean_distance_d0: w.mean_distance_d0.into(),
+            d2: w.d2.into(),
+            d2_se: w.d2_se.into(),
+        }),
+    )
 }
 
 /// `burst_series.csv`: each burst's strain and size with the moving average of the size.
@@ -278,12 +225,42 @@ pub fn burst_series_csv(
     bursts: &[crate::analysis::crackling::BurstRecord],
     stats: &crate::analysis::crackling::CracklingStats,
 ) -> String {
-    let mut s = String::from(BURST_SERIES_HEADER);
-    s.push('\n');
-    for (i, (b, m)) in bursts.iter().zip(&stats.moving_average_size).enumerate() {
-        s.push_str(&format!("{i},{},{},{}\n", num(b.strain), b.size, num(*m)));
-    }
-    s
+    to_csv(
+        BURST_SERIES_HEADER,
+        bursts
+            .iter()
+            .zip(&stats.moving_average_size)
+            .enumerate()
+            .map(|(i, (b, m))| BurstSeriesRow {
+                id: i,
+                strain: b.strain.into(),
+                size: b.size,
+                moving_average_size: (*m).into(),
+            }),
+    )
+}
+
+/// `correlation.csv`: each window's correlation integral `C(r)`, a row per radius.
+pub fn correlation_csv(stats: &crate::analysis::crackling::CracklingStats) -> String {
+    to_csv(
+        CORRELATION_HEADER,
+        stats
+            .windows
+            .iter()
+            .zip(&stats.correlation)
+            .flat_map(|(w, values)| {
+                stats
+                    .correlation_radii
+                    .iter()
+                    .zip(values)
+                    .map(move |(r, v)| CorrelationRow {
+                        window: w.index,
+                        mean_strain: w.mean_strain.into(),
+                        r_m: (*r).into(),
+                        c: (*v).into(),
+                    })
+            }),
+    )
 }
 
 /// Writes the statistics' tables into `dir`.
@@ -300,20 +277,10 @@ pub fn write_stats(
         &dir.join("strain_bins.csv"),
         windows_csv(&stats.strain_bins).as_bytes(),
     )?;
-    let mut c = String::from(CORRELATION_HEADER);
-    c.push('\n');
-    for (w, values) in stats.windows.iter().zip(&stats.correlation) {
-        for (r, v) in stats.correlation_radii.iter().zip(values) {
-            c.push_str(&format!(
-                "{},{},{},{}\n",
-                w.index,
-                num(w.mean_strain),
-                num(*r),
-                num(*v)
-            ));
-        }
-    }
-    write_atomic(&dir.join("correlation.csv"), c.as_bytes())?;
+    write_atomic(
+        &dir.join("correlation.csv"),
+        correlation_csv(stats).as_bytes(),
+    )?;
     write_atomic(
         &dir.join("burst_series.csv"),
         burst_series_csv(bursts, stats).as_bytes(),
@@ -322,85 +289,69 @@ pub fn write_stats(
 
 /// Reads `bursts.csv` back as the statistics' records.
 pub fn read_bursts(path: &Path) -> Result<Vec<crate::analysis::crackling::BurstRecord>> {
-    let rows = read_table(path, BURSTS_HEADER)?;
-    rows.iter()
-        .enumerate()
-        .map(|(i, r)| {
-            let f = |c: &str| field::<f64>(path, BURSTS_HEADER, r, i + 2, c);
-            Ok(crate::analysis::crackling::BurstRecord {
-                size: field::<usize>(path, BURSTS_HEADER, r, i + 2, "size")?,
-                strain: f("strain")?,
-                energy_j: f("energy_j")?,
-                duration_s: f("duration_s")?,
-                waiting_time_s: f("waiting_time_s")?,
-                position: [f("x")?, f("y")?, f("z")?],
-            })
+    let rows: Vec<BurstRow> = read_rows(path, BURSTS_HEADER)?;
+    Ok(rows
+        .iter()
+        .map(|r| crate::analysis::crackling::BurstRecord {
+            size: r.size,
+            strain: r.strain.0,
+            energy_j: r.energy_j.0,
+            duration_s: r.duration_s.0,
+            waiting_time_s: r.waiting_time_s.0,
+            position: [r.x.0, r.y.0, r.z.0],
         })
-        .collect()
+        .collect())
 }
 
 /// Reads the masses of `fragments.csv` (kg, in the file's order).
 pub fn read_fragment_masses(path: &Path) -> Result<Vec<crate::analysis::crackling::FragmentSize>> {
-    let rows = read_table(path, FRAGMENTS_HEADER)?;
-    rows.iter()
-        .enumerate()
-        .map(|(i, r)| {
-            Ok(crate::analysis::crackling::FragmentSize {
-                mass_kg: field::<f64>(path, FRAGMENTS_HEADER, r, i + 2, "mass_kg")?,
-                particles: field::<usize>(path, FRAGMENTS_HEADER, r, i + 2, "particles")?,
-            })
+    let rows: Vec<FragmentRow> = read_rows(path, FRAGMENTS_HEADER)?;
+    Ok(rows
+        .iter()
+        .map(|r| crate::analysis::crackling::FragmentSize {
+            mass_kg: r.mass_kg.0,
+            particles: r.particles,
         })
-        .collect()
+        .collect())
+}
+
+/// What the ensemble's pooling reads of a run's `summary.json` (NaN where it holds `null`).
+#[derive(serde::Deserialize)]
+struct SampleSummary {
+    seed: u64,
+    beams: usize,
+    #[serde(deserialize_with = "crate::ensemble::nan_if_null")]
+    diameter_m: f64,
+    #[serde(deserialize_with = "crate::ensemble::nan_if_null")]
+    peak_strain: f64,
+    #[serde(deserialize_with = "crate::ensemble::nan_if_null")]
+    peak_stress_pa: f64,
+    #[serde(deserialize_with = "crate::ensemble::nan_if_null")]
+    youngs_modulus_pa: f64,
+    #[serde(deserialize_with = "crate::ensemble::nan_if_null")]
+    xi_all: f64,
+    #[serde(deserialize_with = "crate::ensemble::nan_if_null")]
+    band_angle_deg: f64,
+    #[serde(flatten)]
+    scalars: crate::ensemble::SampleScalars,
 }
 
 /// Reads what the ensemble's pooling needs of a finished run in `dir` (its `summary.json`,
 /// `bursts.csv` and `fragments.csv`).
 pub fn read_sample_data(dir: &Path) -> Result<crate::ensemble::SampleData> {
-    let path = dir.join("summary.json");
-    let v: serde_json::Value = super::read_json(&path, "valid JSON")?;
-    let number = |key: &str| -> Result<f64> {
-        match v.get(key) {
-            Some(serde_json::Value::Null) => Ok(f64::NAN),
-            Some(x) => x.as_f64().ok_or_else(|| Error::Format {
-                path: path.clone(),
-                message: format!("key `{key}`: expected a number"),
-            }),
-            None => Err(Error::Format {
-                path: path.clone(),
-                message: format!("key `{key}` missing"),
-            }),
-        }
-    };
+    let s: SampleSummary = super::read_json(&dir.join("summary.json"), "a run's summary")?;
     Ok(crate::ensemble::SampleData {
-        seed: number("seed")? as u64,
+        seed: s.seed,
         bursts: read_bursts(&dir.join("bursts.csv"))?,
         fragments: read_fragment_masses(&dir.join("fragments.csv"))?,
-        beams: number("beams")? as usize,
-        diameter_m: number("diameter_m")?,
-        peak_strain: number("peak_strain")?,
-        peak_stress_pa: number("peak_stress_pa")?,
-        youngs_modulus_pa: number("youngs_modulus_pa")?,
-        xi_all: number("xi_all")?,
-        band_angle_deg: number("band_angle_deg")?,
-        scalars: {
-            let opt = |key: &str| v.get(key).and_then(|x| x.as_f64()).unwrap_or(f64::NAN);
-            let count = |key: &str| v.get(key).and_then(|x| x.as_u64()).unwrap_or(0) as usize;
-            crate::ensemble::SampleScalars {
-                particles: count("particles"),
-                final_stress_pa: opt("final_stress_pa"),
-                largest_fragment_mass_fraction: opt("largest_fragment_mass_fraction"),
-                second_fragment_mass_fraction: opt("second_fragment_mass_fraction"),
-                largest_fragment_bridge_beams: opt("largest_fragment_bridge_beams"),
-                band_width_diameters: opt("band_width_diameters"),
-                band_localization: opt("band_localization"),
-                band_slab_mass_fraction: opt("band_slab_mass_fraction"),
-                band_surface_angle_deg: opt("band_surface_angle_deg"),
-                final_damage: opt("final_damage"),
-                largest_burst: count("largest_burst"),
-                largest_burst_strain: opt("largest_burst_strain"),
-                nu_energy: opt("nu_energy"),
-            }
-        },
+        beams: s.beams,
+        diameter_m: s.diameter_m,
+        peak_strain: s.peak_strain,
+        peak_stress_pa: s.peak_stress_pa,
+        youngs_modulus_pa: s.youngs_modulus_pa,
+        xi_all: s.xi_all,
+        band_angle_deg: s.band_angle_deg,
+        scalars: s.scalars,
     })
 }
 
@@ -409,30 +360,25 @@ pub const POOLED_GROUPS_HEADER: &str = "index,samples,events,strain_ratio_lo,str
 
 /// `aggregate_windows.csv` / `aggregate_strain_bins.csv`: one row per pooled group.
 pub fn pooled_groups_csv(groups: &[crate::ensemble::PooledGroup]) -> String {
-    let mut s = format!("{POOLED_GROUPS_HEADER}\n");
-    for g in groups {
-        let cells = [
-            num(g.strain_ratio_lo),
-            num(g.strain_ratio_hi),
-            num(g.xi_pooled),
-            num(g.xi_pooled_se),
-            num(g.xi.mean),
-            num(g.xi.se),
-            num(g.mean_distance_d0.mean),
-            num(g.mean_distance_d0.se),
-            num(g.mean_waiting_time_s.mean),
-            num(g.mean_waiting_time_s.se),
-            num(g.d2.mean),
-            num(g.d2.se),
-            num(g.strain_ratio.mean),
-        ];
-        s.push_str(&format!(
-            "{},{},{},{}\n",
-            g.index,
-            g.samples,
-            g.events,
-            cells.join(",")
-        ));
-    }
-    s
+    to_csv(
+        POOLED_GROUPS_HEADER,
+        groups.iter().map(|g| PooledGroupRow {
+            index: g.index,
+            samples: g.samples,
+            events: g.events,
+            strain_ratio_lo: g.strain_ratio_lo.into(),
+            strain_ratio_hi: g.strain_ratio_hi.into(),
+            xi_pooled: g.xi_pooled.into(),
+            xi_pooled_se: g.xi_pooled_se.into(),
+            xi_mean: g.xi.mean.into(),
+            xi_se: g.xi.se.into(),
+            mean_distance_d0: g.mean_distance_d0.mean.into(),
+            mean_distance_d0_se: g.mean_distance_d0.se.into(),
+            mean_waiting_time_s: g.mean_waiting_time_s.mean.into(),
+            mean_waiting_time_s_se: g.mean_waiting_time_s.se.into(),
+            d2_mean: g.d2.mean.into(),
+            d2_se: g.d2.se.into(),
+            strain_ratio_mean: g.strain_ratio.mean.into(),
+        }),
+    )
 }
