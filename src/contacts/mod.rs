@@ -95,10 +95,24 @@ pub fn cundall_strack(
     f
 }
 
-/// `k_p = 2 E √R_eff / (3(1 − ν²))` of a pair of radii `r_i`, `r_j`.
+/// The Hertz law's denominator `3(1 − ν²)` of particles of Poisson ratio `poisson` (paper
+/// Eq. 1: `k_p = 2 E √R_eff / (3(1 − ν²))`).
+fn hertz_denominator(poisson: f64) -> f64 {
+    3.0 * (1.0 - poisson * poisson)
+}
+
+/// `k_p = 2 E √R_eff / (3(1 − ν²))` of a pair of radii `r_i`, `r_j` (paper Eq. 1).
 pub fn hertz_stiffness(youngs: f64, poisson: f64, r_i: f64, r_j: f64) -> f64 {
     let r_eff = r_i * r_j / (r_i + r_j);
-    2.0 * youngs * r_eff.sqrt() / (3.0 * (1.0 - poisson * poisson))
+    2.0 * youngs * r_eff.sqrt() / hertz_denominator(poisson)
+}
+
+/// `2 E / (3(1 − ν²))`, the Hertz stiffness without its `√R_eff`: the sedimentation keeps it
+/// per run and multiplies by each pair's `√R_eff` ([`hertz_stiffness`] is the same law, its
+/// product associated as it always was, so that neither the packings nor the compression
+/// change a bit; a unit test holds the two within an ulp or two).
+pub fn hertz_prefactor(youngs: f64, poisson: f64) -> f64 {
+    2.0 * youngs / hertz_denominator(poisson)
 }
 
 /// The normal force magnitude of the damped Hertz law (≥ 0) at overlap `xi > 0` closing at
@@ -387,6 +401,26 @@ pub(crate) fn incidence_index(
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    /// The two spellings of the Hertz stiffness are one law: `2 E √R_eff / (3(1 − ν²))` and
+    /// the sedimentation's prefactor times `√R_eff` agree to two ulps, and both are exactly 1
+    /// for `E = 3/2`, `ν = 0`, `R_eff = 1`.
+    #[test]
+    fn the_hertz_stiffness_is_its_prefactor_times_the_root_of_the_reduced_radius() {
+        for (e, nu, ri, rj) in [
+            (3e9, 0.2, 1e-4, 2e-4),
+            (6e9, 0.3, 3.3e-5, 7.1e-4),
+            (1.0, 0.0, 1.0, 1.0),
+        ] {
+            let r_eff: f64 = ri * rj / (ri + rj);
+            let a = hertz_stiffness(e, nu, ri, rj);
+            let b = hertz_prefactor(e, nu) * r_eff.sqrt();
+            assert!((a - b).abs() <= 2.0 * f64::EPSILON * a, "{a} against {b}");
+        }
+        // E = 3/2, ν = 0: k = 2 · 1.5 · √R_eff / 3 = √R_eff.
+        assert_eq!(hertz_prefactor(1.5, 0.0), 1.0);
+        assert_eq!(hertz_stiffness(1.5, 0.0, 2.0, 2.0), 1.0);
+    }
 
     #[test]
     fn the_size_class_grids_find_exactly_the_pairs_in_reach() {

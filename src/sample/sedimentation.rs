@@ -183,7 +183,7 @@ fn sediment_on_this_thread(
     // line of a grid `R_max/2` apart within `D0/2 − R_max` of the axis.
     let columns = Columns::new(half, r_max, h0 + r_max);
     let mut columns = columns;
-    let hertz = 2.0 * d.stiffness / (3.0 * (1.0 - d.poisson * d.poisson));
+    let hertz = crate::contacts::hertz_prefactor(d.stiffness, d.poisson);
 
     // Grains are dropped in batches of a fixed size that depends only on the cylinder's
     // cross-section (never on the thread count). All grains of a batch are followed in
