@@ -87,7 +87,7 @@ pub struct Summary {
     pub final_damage: f64,
     /// Breaks whose criterion was dominated by stretching.
     pub stretching_breaks: usize,
-    /// `t_c` used, in steps.
+    /// `t_c` used, in steps (see [`prepare`]).
     pub tc_steps: f64,
     /// Time for an elastic wave (speed `√(E/ρ_bulk)`) to cross `D0/2`, in steps.
     pub wave_crossing_steps: f64,
@@ -236,9 +236,58 @@ impl BandSummary {
     }
 }
 
-/// Sets up the compression of `packing` (bonding it on its Delaunay edges).
+/// Sets up the compression of `packing` (bonding it on its Delaunay edges). With
+/// `bursts.tc_crossing_fraction > 0` it fixes `t_c` here, before the run, as that fraction of
+/// the time an elastic wave crosses `D0/2` at the implicit modulus of the intact sample
+/// ([`crate::implicit`]: the modulus the curve's elastic slope measures, without its noise),
+/// so that the recording numbers its bursts live by the table's rule.
 pub fn prepare(packing: &Packing, config: &Config) -> Result<Compression, Error> {
-    Compression::new(packing, config)
+    let mut c = Compression::new(packing, config)?;
+    let fraction = config.bursts.tc_crossing_fraction;
+    if fraction > 0.0 {
+        let modulus =
+            crate::implicit::solve_compression(&c, config.bonds.strain_threshold)?.modulus_pa;
+        let crossing = wave_crossing_steps(
+            modulus,
+            &packing.radii,
+            c.diameter_m,
+            c.height_m,
+            config.material.density_kg_m3,
+            c.engine.dt(),
+        );
+        if !(crossing.is_finite() && crossing > 0.0) {
+            return Err(Error::Setup(format!(
+                "bursts.tc_crossing_fraction: the implicit modulus of the sample ({modulus:.3e}                  Pa) gives no wave crossing time; set bursts.tc_steps instead"
+            )));
+        }
+        c.set_tc_steps(fraction * crossing);
+    }
+    Ok(c)
+}
+
+/// The grains' volume over the cylinder's (`π D0²/4 · H0`).
+pub fn packing_fraction(radii: &[f64], diameter_m: f64, height_m: f64) -> f64 {
+    let volume = std::f64::consts::PI * 0.25 * diameter_m * diameter_m * height_m;
+    let grains: f64 = radii
+        .iter()
+        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
+        .sum();
+    grains / volume
+}
+
+/// Steps (of `dt`) an elastic wave of speed `√(E/ρ_bulk)` needs to cross `D0/2`, with
+/// `ρ_bulk` the grains' `density` times the packing fraction of `radii` in the cylinder.
+pub fn wave_crossing_steps(
+    modulus_pa: f64,
+    radii: &[f64],
+    diameter_m: f64,
+    height_m: f64,
+    density: f64,
+    dt: f64,
+) -> f64 {
+    let rho_bulk = packing_fraction(radii, diameter_m, height_m) * density;
+    let wave_speed = (modulus_pa.max(0.0) / rho_bulk).sqrt();
+    0.5 * diameter_m / wave_speed / dt
 }
 
 /// Runs the compression and analyses it; an observer's error ends the run (see
@@ -267,21 +316,16 @@ pub fn analyze(record: RunRecord, wall_secs: f64) -> RunResult {
         cc.modulus_fit_high,
         cc.yield_deviation,
     );
-    let volume = std::f64::consts::PI * 0.25 * c.diameter_m * c.diameter_m * c.height_m;
-    let grain_volume: f64 = c
-        .radius
-        .iter()
-        .map(|r| 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-        .sum();
-    let packing_fraction = grain_volume / volume;
-    let rho_bulk = packing_fraction * config.material.density_kg_m3;
-    let wave_speed = (reading.youngs_modulus_pa.max(0.0) / rho_bulk).sqrt();
-    let wave_crossing_steps = 0.5 * c.diameter_m / wave_speed / c.dt_secs;
-    let tc_steps = if config.bursts.tc_crossing_fraction > 0.0 && wave_crossing_steps.is_finite() {
-        config.bursts.tc_crossing_fraction * wave_crossing_steps
-    } else {
-        config.bursts.tc_steps
-    };
+    let packing_fraction = packing_fraction(&c.radius, c.diameter_m, c.height_m);
+    let wave_crossing_steps = wave_crossing_steps(
+        reading.youngs_modulus_pa,
+        &c.radius,
+        c.diameter_m,
+        c.height_m,
+        config.material.density_kg_m3,
+        c.dt_secs,
+    );
+    let tc_steps = c.tc_steps;
     let bursts = group_bursts(&record.breaks, tc_steps, c.dt_secs, |n| c.strain_at(n));
     let frags = fragments(c.links(), &c.mass, &c.initial_positions);
     let band = damage_band(&frags, &c.initial_positions, &c.mass, &c.radius);

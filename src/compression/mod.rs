@@ -169,6 +169,8 @@ pub struct Compression {
     pub schedule: Schedule,
     /// The resolved settings it was set up with.
     config: Config,
+    /// `t_c` of the burst grouping, in steps (`bursts.tc_steps` unless set up otherwise).
+    tc_steps: f64,
     /// Height of the top layer's grains at the start, m (for `ΔH`).
     top_z0: f64,
     /// Positions at the start of loading, m (for the reassembled sample).
@@ -326,6 +328,7 @@ impl Compression {
                 ramp_steps,
             },
             config: config.clone(),
+            tc_steps: config.bursts.tc_steps,
             top_z0,
             broken: 0,
             peak: (0.0, 0),
@@ -346,6 +349,18 @@ impl Compression {
     /// The resolved settings it was set up with.
     pub fn config(&self) -> &Config {
         &self.config
+    }
+
+    /// `t_c` of the burst grouping, in steps: what the recording numbers its bursts by live
+    /// and the analysis groups the break log by.
+    pub fn tc_steps(&self) -> f64 {
+        self.tc_steps
+    }
+
+    /// Sets `t_c` (in steps) before the run: the wave-crossing rule of
+    /// [`crate::experiment::prepare`].
+    pub fn set_tc_steps(&mut self, tc_steps: f64) {
+        self.tc_steps = tc_steps;
     }
 
     /// Cross-section `π D0²/4`, m².
@@ -680,6 +695,7 @@ impl Compression {
         let b = e.bodies();
         RunRecord {
             config: self.config.clone(),
+            tc_steps: self.tc_steps,
             schedule: self.schedule,
             dt_secs: e.dt(),
             height_m: self.height_m,

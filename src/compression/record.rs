@@ -51,6 +51,8 @@ impl Schedule {
 pub struct RunRecord {
     /// The resolved settings of the run.
     pub config: Config,
+    /// `t_c` of the burst grouping, in steps, as the run was set up with it.
+    pub tc_steps: f64,
     /// The top layer's schedule.
     pub schedule: Schedule,
     /// Time step, s.

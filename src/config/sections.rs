@@ -354,7 +354,8 @@ pub struct BurstConfig {
     /// `t_c` in time steps. Default 25 (the paper's).
     pub tc_steps: f64,
     /// When > 0, `t_c` is instead this multiple of the time an elastic wave needs to cross
-    /// `D0/2` (speed `√(E/ρ_bulk)` with the measured modulus), and `tc_steps` is ignored.
+    /// `D0/2` (speed `√(E/ρ_bulk)` with the implicit modulus of the intact sample, fixed before
+    /// the run), and `tc_steps` is ignored.
     /// Dimensionless, default 0 (off).
     pub tc_crossing_fraction: f64,
     /// Bursts per window of the windowed exponents. Default 200 (the paper's).

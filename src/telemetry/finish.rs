@@ -39,9 +39,8 @@ impl Telemetry {
         let steps: Vec<u64> = result.bursts.iter().map(|b| b.last_step).collect();
         let energy: Vec<f64> = result.bursts.iter().map(|b| b.energy_j).collect();
         let duration: Vec<f64> = result.bursts.iter().map(|b| b.duration_s).collect();
-        // The live `bursts/size` closes bursts with `bursts.tc_steps`; the table may use the
-        // wave-crossing `t_c` (`bursts.tc_crossing_fraction`), known only once the modulus is:
-        // this series is the table's, burst for burst.
+        // The table's bursts in one go (the live `bursts/size` is the same series, closed as
+        // the run went, by the same `t_c`).
         let size: Vec<f64> = result.bursts.iter().map(|b| b.size as f64).collect();
         self.send_series(entities::FINAL_SIZE, &steps, &size)?;
         self.send_series(entities::FINAL_ENERGY, &steps, &energy)?;

@@ -92,7 +92,7 @@ pub struct Telemetry {
     /// disk): the stream is then left to the process's exit instead of being joined.
     writer_stuck: bool,
     frame_every: u64,
-    /// The burst rule, shared with the analysis (`bursts.tc_steps`).
+    /// The burst rule, shared with the analysis (the run's `t_c`).
     grouper: BurstGrouper,
     params: StatsParams,
     max_strain: f64,
@@ -146,7 +146,7 @@ impl Telemetry {
             rec,
             writer_stuck: false,
             frame_every: (total_steps / frames.max(1)).max(1),
-            grouper: BurstGrouper::new(config.bursts.tc_steps, run.engine.dt()),
+            grouper: BurstGrouper::new(run.tc_steps(), run.engine.dt()),
             params: stats_params(config, run.engine.net().len(), run.diameter_m),
             max_strain,
             closed: Vec::new(),

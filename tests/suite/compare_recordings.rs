@@ -144,9 +144,10 @@ fn stdout_sink_streams_a_readable_recording() {
     );
 }
 
-/// The recording's `bursts/final/size` is the burst table, burst for burst, whether the
-/// table's `t_c` is `bursts.tc_steps` (the live grouping's) or the wave-crossing one known only
-/// at the end; `crackle compare` counts those bursts.
+/// The recording's bursts — those it numbers live (`bursts/size`) and the final series
+/// (`bursts/final/size`) — are the burst table, burst for burst, whether `t_c` is
+/// `bursts.tc_steps` or the wave-crossing one (fixed before the run from the implicit
+/// modulus); `crackle compare` counts those bursts.
 #[test]
 fn the_recordings_bursts_are_the_tables_for_both_tc_rules() {
     let dir = common::temp_dir("compare-bursts");
@@ -166,23 +167,27 @@ fn the_recordings_bursts_are_the_tables_for_both_tc_rules() {
             })
             .collect();
         assert!(table.len() > 3, "{name}: {} bursts", table.len());
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let tc = summary["tc_steps"].as_f64().unwrap();
+        if name == "crossing" {
+            // The rules differ here, or the test proves nothing.
+            assert!((tc - 25.0).abs() > 1.0, "{name}: t_c = {tc} steps");
+        } else {
+            assert_eq!(tc, 25.0);
+        }
         let rec = crackle::telemetry::read::Recording::open(&rrd).unwrap();
         assert_eq!(
             rec.scalars(crackle::telemetry::entities::FINAL_SIZE),
             table,
             "{name}"
         );
-        let live = rec.scalars(crackle::telemetry::entities::BURST_SIZE);
-        if name == "crossing" {
-            // The rules differ here, or the test proves nothing.
-            assert_ne!(
-                live.len(),
-                table.len(),
-                "{name}: the two t_c give the same bursts"
-            );
-        } else {
-            assert_eq!(live, table, "{name}");
-        }
+        assert_eq!(
+            rec.scalars(crackle::telemetry::entities::BURST_SIZE),
+            table,
+            "{name}: the live bursts"
+        );
         let digest = crackle::telemetry::compare::digest(&rec).unwrap();
         assert_eq!(digest.bursts, table.len() as f64);
     }
