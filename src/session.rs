@@ -77,6 +77,45 @@ pub fn write_checkpoint(path: &Path, packing: &Packing, c: &Compression) -> Resu
     write_atomic(path, &bytes)
 }
 
+/// Reads the checkpoint file `path`.
+pub fn read_checkpoint(path: &Path) -> Result<crate::checkpoint::Checkpoint, Error> {
+    let bytes = std::fs::read(path).map_err(|e| Error::Io {
+        path: path.to_path_buf(),
+        message: format!("cannot read the checkpoint: {e}"),
+    })?;
+    crate::checkpoint::decode(&bytes).map_err(|e| Error::Format {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })
+}
+
+/// The settings a checkpoint (read from `source`) carries, with `threads` in place of the
+/// run's (the result does not depend on it).
+pub fn checkpoint_config(
+    checkpoint: &crate::checkpoint::Checkpoint,
+    source: &Path,
+    threads: Option<usize>,
+) -> Result<crate::Config, Error> {
+    Ok(crate::Config::resolve(
+        Some((&source.display().to_string(), &checkpoint.config_toml)),
+        &crate::Overrides {
+            threads,
+            ..Default::default()
+        },
+    )?)
+}
+
+/// The run of `checkpoint`, with its settings `config` ([`checkpoint_config`]), ready to go
+/// on: its sample bonded again, the dynamic state restored. Hand both to [`compress`].
+pub fn restore(
+    checkpoint: crate::checkpoint::Checkpoint,
+    config: &crate::Config,
+) -> Result<(Packing, Compression), Error> {
+    let mut c = crate::experiment::prepare(&checkpoint.packing, config)?;
+    c.restore(checkpoint.state)?;
+    Ok((checkpoint.packing, c))
+}
+
 /// Wraps the run's observers — the recording's, then the caller's — with the periodic
 /// checkpoints.
 struct Guard<'a> {

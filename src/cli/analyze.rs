@@ -168,10 +168,10 @@ fn run_config(args: &AnalyzeArgs) -> Result<crackle::Config> {
 /// larger than the network.
 fn check_bursts(
     bursts: &[crackle::analysis::crackling::BurstRecord],
-    summary: &serde_json::Value,
-    beams: usize,
+    summary: &RunKeys,
     path: &std::path::Path,
 ) -> Result<()> {
+    let beams = summary.beams;
     let bad = |message: String| -> anyhow::Error {
         crackle::Error::Format {
             path: path.to_path_buf(),
@@ -186,7 +186,7 @@ fn check_bursts(
             b.size
         )));
     }
-    if let Some(n) = summary.get("bursts").and_then(|v| v.as_u64())
+    if let Some(n) = summary.bursts
         && n != bursts.len() as u64
     {
         return Err(bad(format!(
@@ -196,7 +196,7 @@ fn check_bursts(
         )));
     }
     let total: usize = bursts.iter().map(|b| b.size).sum();
-    if let Some(n) = summary.get("broken_beams").and_then(|v| v.as_u64())
+    if let Some(n) = summary.broken_beams
         && n != total as u64
     {
         return Err(bad(format!(
@@ -205,6 +205,15 @@ fn check_bursts(
         )));
     }
     Ok(())
+}
+
+/// What `crackle analyze` reads of the run's `summary.json` (the rest it keeps as it is).
+#[derive(serde::Deserialize)]
+struct RunKeys {
+    beams: usize,
+    diameter_m: f64,
+    bursts: Option<u64>,
+    broken_beams: Option<u64>,
 }
 
 #[derive(Debug, Args)]
@@ -224,20 +233,15 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     let started = Instant::now();
     let summary_path = args.dir.join("summary.json");
     let mut summary: serde_json::Value = crackle::io::read_json(&summary_path, "valid JSON")?;
-    let number = |key: &str| -> Result<f64> {
-        summary.get(key).and_then(|v| v.as_f64()).ok_or_else(|| {
-            crackle::Error::Format {
-                path: summary_path.clone(),
-                message: format!("key `{key}`: expected a number"),
-            }
-            .into()
-        })
-    };
-    let beams = number("beams")? as usize;
-    let diameter = number("diameter_m")?;
+    let counts: RunKeys =
+        serde_json::from_value(summary.clone()).map_err(|e| crackle::Error::Format {
+            path: summary_path.clone(),
+            message: format!("not a run's summary: {e}"),
+        })?;
+    let (beams, diameter) = (counts.beams, counts.diameter_m);
     let bursts_path = args.dir.join("bursts.csv");
     let bursts = read_bursts(&bursts_path)?;
-    check_bursts(&bursts, &summary, beams, &bursts_path)?;
+    check_bursts(&bursts, &counts, &bursts_path)?;
     let masses = read_fragment_masses(&args.dir.join("fragments.csv"))?;
     let params = crackle::experiment::stats_params(&config, beams, diameter);
     let stats = crackling_stats(&bursts, &masses, &params);

@@ -10,7 +10,9 @@ use clap::Args;
 use crackle::io::{read_packing, write_json};
 use crackle::outdir;
 use crackle::sample::sediment;
-use crackle::session::{Outcome, SessionOptions, checkpoint_path, compress};
+use crackle::session::{
+    Outcome, SessionOptions, checkpoint_config, checkpoint_path, compress, read_checkpoint, restore,
+};
 
 use super::Common;
 use super::progress::Reporter;
@@ -284,29 +286,15 @@ fn same_dir(a: &Path, b: &Path) -> bool {
 /// `crackle run --resume DIR`: the run of DIR from its checkpoint, to the end.
 fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
     let path = checkpoint_path(dir);
-    let bytes = std::fs::read(&path).map_err(|e| crackle::Error::Io {
-        path: path.clone(),
-        message: format!("cannot read the checkpoint: {e}"),
-    })?;
-    let ckpt = crackle::checkpoint::decode(&bytes).map_err(|e| crackle::Error::Format {
-        path: path.clone(),
-        message: e.to_string(),
-    })?;
-    let config = crackle::Config::resolve(
-        Some((&path.display().to_string(), &ckpt.config_toml)),
-        &crackle::Overrides {
-            threads: args.common.threads,
-            ..Default::default()
-        },
-    )?;
+    let ckpt = read_checkpoint(&path)?;
+    let step = ckpt.state.engine.step;
+    let config = checkpoint_config(&ckpt, &path, args.common.threads)?;
     let _ = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads)
         .build_global();
     let started = Instant::now();
     let mut reporter = Reporter::new(args.quiet);
-    let mut c = crackle::experiment::prepare(&ckpt.packing, &config)?;
-    let step = ckpt.state.engine.step;
-    c.restore(ckpt.state)?;
+    let (packing, c) = restore(ckpt, &config)?;
     if !args.quiet {
         eprintln!(
             "run: resuming {} at step {step} (strain {:.5}) from {}",
@@ -328,7 +316,7 @@ fn resume(args: &RunArgs, dir: &Path) -> Result<()> {
     // The check needs the run from its start; elastic_check.json of the first part stays.
     let options = session_options(args.frames, false, args.quiet);
     let outcome = compress(
-        &ckpt.packing,
+        &packing,
         c,
         dir,
         rec,

@@ -5,11 +5,13 @@
 
 use std::path::Path;
 
+use crackle::Error;
 use crackle::compression::{Compression, NoObserver, Observer};
 use crackle::engine::BeamBreak;
 use crackle::experiment::prepare;
-use crackle::session::{Outcome, SessionOptions, checkpoint_path, compress};
-use crackle::{Config, Error, Overrides};
+use crackle::session::{
+    Outcome, SessionOptions, checkpoint_config, checkpoint_path, compress, read_checkpoint, restore,
+};
 
 use crate::common::temp_dir;
 use crate::compression_experiment::{tiny_config, tiny_packing};
@@ -115,16 +117,11 @@ fn an_observer_error_stops_the_run_with_its_tables_and_a_checkpoint_that_resumes
     assert_eq!(broken.lines().count(), 1 + before);
 
     // The checkpoint goes on to the tables of the run that never failed.
-    let bytes = std::fs::read(checkpoint_path(&failed)).unwrap();
-    let ckpt = crackle::checkpoint::decode(&bytes).unwrap();
+    let ckpt = read_checkpoint(&checkpoint_path(&failed)).unwrap();
     assert_eq!(ckpt.state.engine.step, fail_at);
-    let resumed_config = Config::resolve(
-        Some(("checkpoint", &ckpt.config_toml)),
-        &Overrides::default(),
-    )
-    .unwrap();
-    let mut c = prepare(&ckpt.packing, &resumed_config).unwrap();
-    c.restore(ckpt.state).unwrap();
+    let resumed_config = checkpoint_config(&ckpt, &checkpoint_path(&failed), Some(1)).unwrap();
+    assert_eq!(resumed_config, config);
+    let (_, c) = restore(ckpt, &resumed_config).unwrap();
     session(c, &failed, &mut NoObserver).unwrap();
     assert!(!checkpoint_path(&failed).exists());
     let (a, b) = (files(&whole), files(&failed));
