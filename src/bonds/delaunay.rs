@@ -3,7 +3,7 @@
 //! (`robust`: Shewchuk's adaptive `orient3d` and `insphere`), so the result is an exact
 //! Delaunay tetrahedralization of points in general position.
 //!
-//! Points are inserted in the order of a Morton (z-order) curve over a coarse grid, so each
+//! Points are inserted in Morton (z-order) order ([`crate::sample::order`]), so each
 //! point is located by a short walk from the tetrahedron made last. Four vertices far outside
 //! the points enclose everything at the start; tetrahedra touching them are dropped at the end.
 
@@ -173,18 +173,6 @@ impl Mesh {
     }
 }
 
-/// Interleaves the bits of a 10-bit cell index triple (Morton order).
-fn morton(x: u32, y: u32, z: u32) -> u32 {
-    let spread = |mut v: u32| {
-        v &= 0x3ff;
-        v = (v | (v << 16)) & 0x030000ff;
-        v = (v | (v << 8)) & 0x0300f00f;
-        v = (v | (v << 4)) & 0x030c30c3;
-        (v | (v << 2)) & 0x09249249
-    };
-    spread(x) | (spread(y) << 1) | (spread(z) << 2)
-}
-
 /// The Delaunay tetrahedra of `points` (vertex indices, positively oriented).
 pub fn tetrahedralize(points: &[[f64; 3]]) -> Result<Vec<[u32; 4]>, DelaunayError> {
     let n = points.len();
@@ -228,15 +216,8 @@ pub fn tetrahedralize(points: &[[f64; 3]]) -> Result<Vec<[u32; 4]>, DelaunayErro
     }
     let mut last = mesh.add(first, [NONE; 4]);
 
-    let cells = 1023.0;
-    let mut order: Vec<(u32, u32)> = (0..n)
-        .map(|i| {
-            let g = |k: usize| (((points[i][k] - lo[k]) / span) * cells) as u32;
-            (morton(g(0), g(1), g(2)), i as u32)
-        })
-        .collect();
-    order.sort_unstable();
-    for &(_, i) in &order {
+    let order = crate::sample::order::morton_order_of(points);
+    for &i in &order {
         last = mesh
             .insert(i, last)
             .ok_or(DelaunayError::Degenerate(i as usize))?;

@@ -29,7 +29,7 @@ use crate::contacts::ContactParams;
 use crate::engine::{BeamBreak, Bodies, Engine, EngineParams};
 use crate::error::Error;
 use crate::progress::Progress;
-use crate::sample::Packing;
+use crate::sample::{GrainOrder, Packing};
 
 mod record;
 pub use record::{RunRecord, Schedule};
@@ -175,6 +175,8 @@ pub struct Compression {
     top_z0: f64,
     /// Positions at the start of loading, m (for the reassembled sample).
     pub initial_positions: Vec<Vector3<f64>>,
+    /// Each grain's index in the packing it was set up from (the identity unless renumbered).
+    pub original_ids: Vec<u32>,
     /// Beams broken so far.
     pub broken: usize,
     /// Largest stress so far, Pa, and the step it was reached at.
@@ -201,9 +203,23 @@ pub struct Compression {
 
 impl Compression {
     /// Bonds `packing` on its Delaunay edges and sets up the loading of `config`.
+    /// With `compression.grain_order = "morton"` the grains are renumbered first
+    /// ([`crate::sample::order`]); [`Compression::original_ids`] maps them back.
     pub fn new(packing: &Packing, config: &Config) -> Result<Self, Error> {
-        let net = BeamNetwork::for_packing(packing, &config.material, &config.bonds)?;
-        Self::with_network(packing, net, config)
+        match config.compression.grain_order {
+            GrainOrder::Sedimentation => {
+                let net = BeamNetwork::for_packing(packing, &config.material, &config.bonds)?;
+                Self::with_network(packing, net, config)
+            }
+            GrainOrder::Morton => {
+                let order = crate::sample::morton_order(&packing.positions);
+                let renumbered = packing.permuted(&order);
+                let net = BeamNetwork::for_packing(&renumbered, &config.material, &config.bonds)?;
+                let mut c = Self::with_network(&renumbered, net, config)?;
+                c.original_ids = order;
+                Ok(c)
+            }
+        }
     }
 
     /// Sets up the loading of `config` for `packing` bonded by `net`.
@@ -316,6 +332,7 @@ impl Compression {
             .then(|| top.iter().map(|&i| engine.bodies().mass[i as usize]).sum());
         Ok(Compression {
             initial_positions: packing.positions.clone(),
+            original_ids: (0..packing.len() as u32).collect(),
             engine,
             roles,
             bottom,
@@ -704,6 +721,7 @@ impl Compression {
             beam_b: e.net().b.clone(),
             intact,
             initial_positions: self.initial_positions.clone(),
+            original_ids: self.original_ids.clone(),
             final_positions: b.motion.pos.clone(),
             mass: b.mass.clone(),
             radius: b.radius.clone(),

@@ -69,6 +69,8 @@ pub struct RunRecord {
     pub intact: Vec<bool>,
     /// Each grain's position at the start of the loading, m (the reassembled sample).
     pub initial_positions: Vec<Vector3<f64>>,
+    /// Each grain's id in the sample it was set up from (what the tables call it).
+    pub original_ids: Vec<u32>,
     /// Each grain's position at the end, m.
     pub final_positions: Vec<Vector3<f64>>,
     /// Grain masses, kg.

@@ -278,6 +278,11 @@ pub const PARAMS: &[Param] = &[
     p("compression.top_layer_slides", "–", Bool),
     p("compression.rotational_inertia_scaling", "–", Bool),
     p(
+        "compression.grain_order",
+        "–",
+        Choice(&["sedimentation", "morton"]),
+    ),
+    p(
         "compression.contact_damping_dt",
         "Δt",
         r(Closed(0.0), Closed(100.0)),

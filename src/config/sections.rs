@@ -264,6 +264,11 @@ pub struct CompressionConfig {
     /// fidelity study has not yet shown that the paper's metrics stay within their spread
     /// across seeds with it on).
     pub rotational_inertia_scaling: bool,
+    /// How the engine numbers the grains: `sedimentation` (as they settled) or `morton`
+    /// (along a Z-order curve, so that grains near in space are near in memory; the tables
+    /// keep the sedimentation ids). A layout, not physics: it changes the order of the
+    /// force sums, hence the last bits. Default `sedimentation`.
+    pub grain_order: crate::sample::GrainOrder,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
     /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
     pub contact_damping_dt: f64,
@@ -327,6 +332,7 @@ impl Default for CompressionConfig {
             local_damping_cutoff: 0.0,
             top_layer_slides: false,
             rotational_inertia_scaling: false,
+            grain_order: crate::sample::GrainOrder::Sedimentation,
             contact_damping_dt: 2.0,
             tangential_law: TangentialLaw::Spring,
             tangential_viscosity: 0.1,

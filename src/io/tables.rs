@@ -60,8 +60,8 @@ pub fn breaks_csv(run: &crate::experiment::RunResult) -> String {
                 time_s: (b.step as f64 * r.dt_secs).into(),
                 strain: r.strain_at(b.step as f64).into(),
                 beam: b.beam,
-                grain_a: r.beam_a[k] as usize,
-                grain_b: r.beam_b[k] as usize,
+                grain_a: r.original_ids[r.beam_a[k] as usize] as usize,
+                grain_b: r.original_ids[r.beam_b[k] as usize] as usize,
                 x: b.midpoint[0].into(),
                 y: b.midpoint[1].into(),
                 z: b.midpoint[2].into(),
@@ -105,10 +105,15 @@ pub fn grains_csv(
     fragments: &crate::analysis::fragments::Fragments,
 ) -> String {
     let (p, r) = (&record.initial_positions, &record.radius);
+    // A row per grain by its id in the sample, wherever the engine kept it.
+    let mut at = vec![0usize; p.len()];
+    for (i, &id) in record.original_ids.iter().enumerate() {
+        at[id as usize] = i;
+    }
     to_csv(
         GRAINS_HEADER,
-        (0..p.len()).map(|i| GrainRow {
-            id: i,
+        at.into_iter().enumerate().map(|(id, i)| GrainRow {
+            id,
             x: p[i].x.into(),
             y: p[i].y.into(),
             z: p[i].z.into(),

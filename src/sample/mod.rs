@@ -4,12 +4,14 @@
 //! First stage of the flow: `Config → sediment → Packing → (bonds, …)`.
 
 pub mod grid;
+pub mod order;
 pub mod radii;
 pub mod sedimentation;
 pub mod stats;
 
 use nalgebra::Vector3;
 
+pub use order::{GrainOrder, morton_order};
 pub use sedimentation::{SedimentationReport, sediment};
 pub use stats::{PackingStats, packing_stats};
 

@@ -16,6 +16,7 @@ mod correlation_dimension;
 mod crackling_statistics;
 mod delaunay_is_exact;
 mod ensemble_resume_and_shards;
+mod grain_order_is_a_layout;
 mod hertz_impact;
 mod implicit_known_answers;
 mod packing_has_no_overlaps;
