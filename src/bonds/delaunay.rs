@@ -179,14 +179,7 @@ pub fn tetrahedralize(points: &[[f64; 3]]) -> Result<Vec<[u32; 4]>, DelaunayErro
     if n < 4 || points.iter().flatten().any(|v| !v.is_finite()) {
         return Err(DelaunayError::TooFewPoints(n));
     }
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
+    let (lo, hi) = crate::sample::order::bounding_box(points);
     let span = (0..3)
         .map(|k| hi[k] - lo[k])
         .fold(0.0, f64::max)

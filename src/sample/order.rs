@@ -46,8 +46,8 @@ pub fn morton_order(positions: &[Vector3<f64>]) -> Vec<u32> {
     morton_order_of(&points)
 }
 
-/// [`morton_order`] of plain points (the Delaunay insertion's order too).
-pub fn morton_order_of(points: &[[f64; 3]]) -> Vec<u32> {
+/// The smallest and largest coordinates of `points`, axis by axis.
+pub fn bounding_box(points: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
     let mut lo = [f64::INFINITY; 3];
     let mut hi = [f64::NEG_INFINITY; 3];
     for p in points {
@@ -56,6 +56,12 @@ pub fn morton_order_of(points: &[[f64; 3]]) -> Vec<u32> {
             hi[k] = hi[k].max(p[k]);
         }
     }
+    (lo, hi)
+}
+
+/// [`morton_order`] of plain points (the Delaunay insertion's order too).
+pub fn morton_order_of(points: &[[f64; 3]]) -> Vec<u32> {
+    let (lo, hi) = bounding_box(points);
     let cells = ((1u64 << BITS) - 1) as f64;
     let cell = |p: &[f64; 3], k: usize| -> u64 {
         if hi[k] > lo[k] {
