@@ -435,12 +435,8 @@ pub fn aggregate_run(args: AggregateArgs) -> Result<()> {
     )?;
     if !args.no_recording {
         let path = args.dir.join("aggregate.rrd");
-        let rec = rerun::RecordingStreamBuilder::new(crackle::telemetry::blueprint::APPLICATION_ID)
-            .save(&path)
-            .map_err(|e| crackle::Error::Io {
-                path: path.clone(),
-                message: format!("cannot start the recording: {e}"),
-            })?;
+        let rec = crackle::telemetry::open_recording(Some(&path), None, false)?
+            .expect("a file sink was asked for");
         crackle::telemetry::aggregate::log_aggregate(&rec, &agg)?;
     }
     if !args.quiet {

@@ -210,12 +210,8 @@ pub fn aggregate_sweep(dir: &Path, ratio_bin: f64, no_recording: bool, quiet: bo
     write_json(&dir.join("sweep.json"), &points)?;
     if !no_recording {
         let path = dir.join("sweep.rrd");
-        let rec = rerun::RecordingStreamBuilder::new(crackle::telemetry::blueprint::APPLICATION_ID)
-            .save(&path)
-            .map_err(|e| crackle::Error::Io {
-                path: path.clone(),
-                message: format!("cannot start the recording: {e}"),
-            })?;
+        let rec = crackle::telemetry::open_recording(Some(&path), None, false)?
+            .expect("a file sink was asked for");
         let series: Vec<crackle::telemetry::aggregate::SweepPoint> = points
             .iter()
             .map(|p| crackle::telemetry::aggregate::SweepPoint {

@@ -6,11 +6,9 @@ use rerun::RecordingStream;
 
 use crate::ensemble::{Aggregate, PooledGroup};
 
-/// Logs `agg` to `rec` and flushes.
-pub fn log_aggregate(
-    rec: &RecordingStream,
-    agg: &Aggregate,
-) -> Result<(), rerun::RecordingStreamError> {
+/// Logs `agg` to `rec` and flushes (a flush that fails or hangs is an error: the file is not
+/// whole).
+pub fn log_aggregate(rec: &RecordingStream, agg: &Aggregate) -> Result<(), crate::Error> {
     let series = |g: &PooledGroup| {
         [
             ("xi_pooled", g.xi_pooled),
@@ -67,9 +65,14 @@ pub fn log_aggregate(
             agg.m_star_fraction
         )),
     )?;
-    // A flush that fails leaves what was written; aggregate.json is already complete.
-    let _ = rec.flush_with_timeout(super::FLUSH_TIMEOUT);
-    Ok(())
+    flush(rec)
+}
+
+/// Flushes `rec`, bounded by [`super::FLUSH_TIMEOUT`]: what was logged is in the file, or
+/// the error says it is not.
+fn flush(rec: &RecordingStream) -> Result<(), crate::Error> {
+    rec.flush_with_timeout(super::FLUSH_TIMEOUT)
+        .map_err(|e| crate::Error::Recording(format!("cannot write the recording out: {e}")))
 }
 
 /// One point of a sweep for [`log_sweep`].
@@ -92,7 +95,7 @@ pub fn log_sweep(
     rec: &RecordingStream,
     keys: &[String],
     points: &[SweepPoint],
-) -> Result<(), rerun::RecordingStreamError> {
+) -> Result<(), crate::Error> {
     let mut legend = String::from("# Sweep axes\n\n");
     // x of each point for each key: the number itself, or the index of the word.
     let xs: Vec<Vec<f64>> = (0..keys.len())
@@ -125,8 +128,7 @@ pub fn log_sweep(
         .collect();
     rec.log_static("sweep/axes", &rerun::TextDocument::from_markdown(legend))?;
     let Some(first) = points.first() else {
-        let _ = rec.flush_with_timeout(super::FLUSH_TIMEOUT);
-        return Ok(());
+        return flush(rec);
     };
     for (m, (metric, _, _)) in first.metrics.iter().enumerate() {
         for (k, key) in keys.iter().enumerate() {
@@ -159,6 +161,5 @@ pub fn log_sweep(
             }
         }
     }
-    let _ = rec.flush_with_timeout(super::FLUSH_TIMEOUT);
-    Ok(())
+    flush(rec)
 }
