@@ -9,7 +9,9 @@
 //! ```
 //!
 //! The sample is smaller than any preset and is loaded ten times faster than the paper, so
-//! the example ends in well under a minute; `crackle run` is the full-size tool.
+//! the example ends in well under a minute; `crackle run` is the full-size tool. Like it, the
+//! example writes into `DIR.partial` and moves the run into place when it is whole, and
+//! refuses a directory that already holds a run.
 
 use std::path::PathBuf;
 
@@ -28,11 +30,18 @@ fn main() -> anyhow::Result<()> {
         diameter_rmin = 40.0\nheight_rmin = 92.0\n\
         [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.04\n";
     let config = Config::resolve(Some(("example", text)), &Overrides::default())?;
+    if !crackle::outdir::run_files_in(&out)?.is_empty() {
+        anyhow::bail!(
+            "{} already holds a run: name another directory \
+             (`cargo run --release --example compress -- DIR`) or remove it",
+            out.display()
+        );
+    }
     let (packing, _) = sediment(&config, &mut Silent);
     let compression = prepare(&packing, &config)?;
 
-    std::fs::create_dir_all(&out)?;
-    let rec = open_recording(Some(&out.join("run.rrd")), None, false)?;
+    let stage = crackle::outdir::make_staging(&out, false)?;
+    let rec = open_recording(Some(&stage.join("run.rrd")), None, false)?;
     let options = SessionOptions {
         frames: 200,
         note: |m| println!("{m}"),
@@ -42,13 +51,14 @@ fn main() -> anyhow::Result<()> {
     let outcome = compress(
         &packing,
         compression,
-        &out,
+        &stage,
         rec,
         &options,
         &mut Silent,
         &mut NoObserver,
     )?;
 
+    let out = crackle::outdir::promote(&stage)?;
     let s = &outcome.result.summary;
     println!("{}; {:.1} s", s.line(), s.wall_secs);
     println!(
