@@ -320,7 +320,7 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
     );
     t.per_sample(
         "bursts",
-        "bursts per sample (t_c = 25 Δt)",
+        "bursts per sample (the paper's t_c = 25 Δt)",
         "1 800–2 200",
         Some((1000.0, 4000.0)),
         |s| s.bursts.len() as f64,

@@ -540,8 +540,14 @@ impl Compression {
             what,
             hint: format!(
                 "the time step ({:.3e} s) is probably too large for the stiffest beam or \
-                 contact: lower compression.dt_fraction",
-                self.engine.dt()
+                 contact: lower compression.dt_fraction{}",
+                self.engine.dt(),
+                if self.config.compression.dt_rule == crate::engine::DtRule::Beam {
+                    // The per-beam rule misses grains held by many beams at once.
+                    ", or set compression.dt_rule = \"network\""
+                } else {
+                    ""
+                }
             ),
         }
     }

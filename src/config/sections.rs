@@ -201,25 +201,33 @@ impl Default for BondsConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CompressionConfig {
-    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `4.5e-8`, a quarter of the
-    /// paper's `1.8e-7`: the paper's value per step is a rate in wave transits only with the
-    /// paper's time step, which it does not give (its `t_c = 25 Δt` ≈ the crossing of `D0/2`
-    /// says that step is longer than crackle's, i.e. its loading slower in transits), and at
-    /// `1.8e-7` the `paper` sample fails in ≈ 400 bursts instead of ≈ 1 800
-    /// (docs/model-choices.md).
+    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `1.35e-7`: at the default
+    /// step (≈ 3× the beam rule's 0.1 on `paper`, see `dt_fraction`) the strain per second of
+    /// `4.5e-8` at that shorter step, a quarter of the paper's `1.8e-7` there. The paper's value per step is a
+    /// rate in wave transits only with the paper's time step, which it does not give (its
+    /// `t_c = 25 Δt` ≈ the crossing of `D0/2` says that step is longer than crackle's, i.e. its
+    /// loading slower in transits); at `1.8e-7` on the step before (`beam`, 0.1) the `paper` sample fails in
+    /// ≈ 400 bursts instead of ≈ 1 800 (docs/model-choices.md, Questions 2 and 9).
     pub strain_per_step: f64,
     /// Thickness of each clamped layer in units of `R_max`: grains whose centre lies within
     /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.
     pub layer_thickness_rmax: f64,
-    /// Time step as a fraction of `2/ω_max`, the stability limit of the stiffest beam
-    /// channel over its lightest grain (with the `network` step rule, of `2/ω_net`, the bound
-    /// on the assembled network's highest frequency). Dimensionless, default 0.1.
+    /// Time step as a fraction of `2/ω_net`, the bound on the assembled bonded network's
+    /// highest frequency (with the `beam` step rule, of `2/ω_max`, the stability limit of the
+    /// stiffest beam channel over its lightest grain). Dimensionless, default 0.35: stable on
+    /// every sample and network tried up to 0.5 (docs/performance.md, "A step rule for the
+    /// whole network"); on `paper` it is ≈ 0.3 of the beam rule, 3× the step of the defaults
+    /// before 2026-12-17 (`beam`, 0.1), and eight `paper` seeds at that step, with every time
+    /// held in physical time, give the metrics of the shorter step within their spread across
+    /// seeds (docs/model-choices.md, "The time step"). The defaults given per step
+    /// (`strain_per_step`, `contact_damping_dt`, `record_every`, `bursts.tc_steps`) are those
+    /// of the shorter step over three.
     pub dt_fraction: f64,
-    /// What `dt_fraction` is a fraction of: `beam` (the default), `2/ω_max` of the fastest
-    /// single beam against a fixed other end; or `network`, `2/ω_net` with `ω_net` the
-    /// Gershgorin bound on the highest frequency of the assembled bonded network, which sees
-    /// a grain held by many beams at once (`crackle timestep` prints both; docs/performance.md,
-    /// "A step rule for the whole network").
+    /// What `dt_fraction` is a fraction of: `network` (the default), `2/ω_net` with `ω_net`
+    /// the Gershgorin bound on the highest frequency of the assembled bonded network, which
+    /// sees a grain held by many beams at once; or `beam`, `2/ω_max` of the fastest single
+    /// beam against a fixed other end, whose margin depends on the sample (`crackle timestep`
+    /// prints both; docs/performance.md, "A step rule for the whole network").
     pub dt_rule: crate::engine::DtRule,
     /// The top layer speeds up linearly from rest to `v0` over this many times the time an
     /// elastic wave of speed `√(E_b/ρ)` needs to cross the sample's height, instead of
@@ -270,7 +278,8 @@ pub struct CompressionConfig {
     /// force sums, hence the last bits. Default `sedimentation`.
     pub grain_order: crate::sample::GrainOrder,
     /// Viscoelastic constant `A` of the Hertz contacts (paper Eq. 1) in units of the time
-    /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2.
+    /// step; a contact oscillating at `ω` has a damping ratio ≈ `A ω / 3`. Default 2/3: the
+    /// damping time of 2 of the shorter steps (see `dt_fraction`).
     pub contact_damping_dt: f64,
     /// The tangential contact force: `spring` (Cundall–Strack, with `tangential_ratio`) or
     /// `viscous` (`−γ v_t`, with `tangential_viscosity`), both capped at `μ F_n`.
@@ -298,7 +307,8 @@ pub struct CompressionConfig {
     pub post_peak_strain: f64,
     /// ... or when the strain reaches this value, whichever comes first. Default 0.03.
     pub max_strain: f64,
-    /// A row of stress_strain.csv every this many steps. Default 20.
+    /// A row of stress_strain.csv every this many steps. Default 7 (about the rows per strain
+    /// of 20 of the shorter steps; see `dt_fraction`).
     pub record_every: u64,
     /// Young's modulus is the least-squares slope of `σ(ε)` on the rising branch between these
     /// fractions of the peak stress. Defaults 0.1 and 0.5.
@@ -320,10 +330,10 @@ pub struct CompressionConfig {
 impl Default for CompressionConfig {
     fn default() -> Self {
         CompressionConfig {
-            strain_per_step: 4.5e-8,
+            strain_per_step: 1.35e-7,
             layer_thickness_rmax: 2.0,
-            dt_fraction: crate::engine::DEFAULT_DT_FRACTION,
-            dt_rule: crate::engine::DtRule::Beam,
+            dt_fraction: 0.35,
+            dt_rule: crate::engine::DtRule::Network,
             ramp_transits: 1.0,
             beam_damping_ratio: 0.05,
             beam_damping_rotation: true,
@@ -333,7 +343,7 @@ impl Default for CompressionConfig {
             top_layer_slides: false,
             rotational_inertia_scaling: false,
             grain_order: crate::sample::GrainOrder::Sedimentation,
-            contact_damping_dt: 2.0,
+            contact_damping_dt: 2.0 / 3.0,
             tangential_law: TangentialLaw::Spring,
             tangential_viscosity: 0.1,
             rolling_viscosity: 0.1,
@@ -342,7 +352,7 @@ impl Default for CompressionConfig {
             stop_stress_fraction: 0.02,
             post_peak_strain: 0.005,
             max_strain: 0.03,
-            record_every: 20,
+            record_every: 7,
             modulus_fit_low: 0.1,
             modulus_fit_high: 0.5,
             yield_deviation: 0.02,
@@ -357,7 +367,10 @@ impl Default for CompressionConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct BurstConfig {
-    /// `t_c` in time steps. Default 25 (the paper's).
+    /// `t_c` in time steps. Default 25/3 = 8.33: the paper's `t_c = 25 Δt` at the shorter
+    /// step of the defaults before 2026-12-17 (`beam`, 0.1), on which the study's burst counts
+    /// were set, held in physical time at the default step (see
+    /// `compression.dt_fraction`; docs/model-choices.md, "The time step").
     pub tc_steps: f64,
     /// When > 0, `t_c` is instead this multiple of the time an elastic wave needs to cross
     /// `D0/2` (speed `√(E/ρ_bulk)` with the implicit modulus of the intact sample, fixed before
@@ -380,7 +393,7 @@ pub struct BurstConfig {
 impl Default for BurstConfig {
     fn default() -> Self {
         BurstConfig {
-            tc_steps: 25.0,
+            tc_steps: 25.0 / 3.0,
             tc_crossing_fraction: 0.0,
             window: 200,
             strain_bin: 0.0005,

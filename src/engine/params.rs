@@ -16,9 +16,11 @@ pub enum Integrator {
     Verlet,
 }
 
-/// The default time step as a fraction of `2/ω_max`: the one value behind both
-/// [`EngineParams::default`] and `compression.dt_fraction` (docs/performance.md, "What sets
-/// the time step", says what it buys).
+/// The engine's own default time step as a fraction of `2/ω_max` of the stiffest single
+/// beam ([`EngineParams::default`], for an engine built by hand): conservative for any
+/// network (docs/performance.md, "What sets the time step", says what it buys). The
+/// compression experiment's step is its own parameter, `compression.dt_fraction` with
+/// `compression.dt_rule` (a fraction of the whole network's bound by default).
 pub const DEFAULT_DT_FRACTION: f64 = 0.1;
 
 /// What the time step is a fraction of (`compression.dt_rule`).

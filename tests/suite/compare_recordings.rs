@@ -171,11 +171,12 @@ fn the_recordings_bursts_are_the_tables_for_both_tc_rules() {
             serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
                 .unwrap();
         let tc = summary["tc_steps"].as_f64().unwrap();
+        let in_steps = crackle::config::Config::default().bursts.tc_steps;
         if name == "crossing" {
             // The rules differ here, or the test proves nothing.
-            assert!((tc - 25.0).abs() > 1.0, "{name}: t_c = {tc} steps");
+            assert!((tc - in_steps).abs() > 1.0, "{name}: t_c = {tc} steps");
         } else {
-            assert_eq!(tc, 25.0);
+            assert_eq!(tc, in_steps);
         }
         let rec = crackle::telemetry::read::Recording::open(&rrd).unwrap();
         assert_eq!(

@@ -390,7 +390,12 @@ fn a_sliding_top_layer_resumes_bit_for_bit() {
 #[test]
 fn rotational_inertia_scaling_lengthens_the_step_and_keeps_the_elastic_response() {
     use crackle::engine::timestep::channel_limits;
-    let plain = tiny_config(1);
+    // The per-beam rule, whose limits the scaling equalises, at the step the engine's own
+    // default takes (the tiny sample's every-edge network is at the edge of that rule's
+    // stability at the compression's default fraction: docs/performance.md).
+    let mut plain = tiny_config(1);
+    plain.compression.dt_rule = crackle::engine::DtRule::Beam;
+    plain.compression.dt_fraction = crackle::engine::DEFAULT_DT_FRACTION;
     let mut scaled = plain.clone();
     scaled.compression.rotational_inertia_scaling = true;
     let mut a = prepare(tiny_packing(), &plain).unwrap();

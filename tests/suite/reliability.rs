@@ -227,7 +227,12 @@ fn absurd_time_step_ends_in_the_diagnostic() {
     let dir = common::temp_dir("reliability-dt");
     let cfg = config_file(
         &dir,
-        &TINY.replace("checkpoint_every = 500", "dt_fraction = 0.5"),
+        // Half the single oscillator's limit of the stiffest beam alone: a grain held by many
+        // beams outruns it (docs/performance.md, "A step rule for the whole network").
+        &TINY.replace(
+            "checkpoint_every = 500",
+            "dt_fraction = 0.5\ndt_rule = \"beam\"",
+        ),
     );
     // Into a directory that holds a good run, replacing it: the failed run leaves it as it
     // was and its own output beside it, in out.partial.
