@@ -925,3 +925,61 @@ fn a_closed_pipe_ends_a_printing_command_quietly() {
         assert_eq!(stderr.lines().count(), 1, "{stderr}");
     }
 }
+
+/// `examples/slurm_million.sh`, the cluster node's script, on the tiny sample: Slurm's warning
+/// signal (SIGTERM to the script) stops the run with its checkpoint, the script submitted again
+/// finishes it with the tables of a run never stopped, and a third time does nothing.
+#[test]
+fn the_cluster_script_stops_resumes_and_finishes() {
+    let (cfg, expected) = reference();
+    let dir = common::temp_dir("reliability-slurm-script");
+    let out = dir.join("out");
+    let bin = Path::new(env!("CARGO_BIN_EXE_crackle")).parent().unwrap();
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/slurm_million.sh");
+    let submit = || {
+        let mut c = Command::new("bash");
+        c.arg(&script)
+            .env("PATH", &path)
+            .env("PRESET", "small")
+            .env("CONFIG", cfg)
+            .env("OUT", &out)
+            .env("FRAMES", "5")
+            .env("SLURM_CPUS_PER_TASK", "1");
+        c
+    };
+    let mut first = submit()
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    wait_for(&dir.join("out.partial/checkpoint.bin"), &mut first);
+    let status = Command::new("kill")
+        .args(["-TERM", &first.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let end = first.wait_with_output().unwrap();
+    assert_eq!(end.status.code(), Some(130), "{end:?}");
+    assert!(
+        out.join("checkpoint.bin").exists(),
+        "stopped with its checkpoint"
+    );
+
+    let second = submit().output().unwrap();
+    assert!(second.status.success(), "{second:?}");
+    assert_eq!(&outputs(&out), expected);
+    assert!(!out.join("checkpoint.bin").exists());
+
+    let third = submit().output().unwrap();
+    assert!(third.status.success(), "{third:?}");
+    assert!(
+        String::from_utf8_lossy(&third.stdout).contains("holds a finished run"),
+        "{third:?}"
+    );
+    assert_eq!(&outputs(&out), expected, "the finished run left as it was");
+}
