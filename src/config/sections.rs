@@ -203,11 +203,12 @@ impl Default for BondsConfig {
 pub struct CompressionConfig {
     /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `1.35e-7`: at the default
     /// step (≈ 3× the beam rule's 0.1 on `paper`, see `dt_fraction`) the strain per second of
-    /// `4.5e-8` at that shorter step, a quarter of the paper's `1.8e-7` there. The paper's value per step is a
-    /// rate in wave transits only with the paper's time step, which it does not give (its
-    /// `t_c = 25 Δt` ≈ the crossing of `D0/2` says that step is longer than crackle's, i.e. its
-    /// loading slower in transits); at `1.8e-7` on the step before (`beam`, 0.1) the `paper` sample fails in
-    /// ≈ 400 bursts instead of ≈ 1 800 (docs/model-choices.md, Questions 2 and 9).
+    /// `4.5e-8` at that shorter step, a quarter of the paper's `1.8e-7` there. The paper's
+    /// value per step is a rate in wave transits only with the paper's time step, which it
+    /// does not give (its `t_c = 25 Δt` ≈ the crossing of `D0/2` says that step is longer than
+    /// crackle's, i.e. its loading slower in transits); at `1.8e-7` on the shorter step the
+    /// `paper` sample fails in ≈ 400 bursts instead of ≈ 1 800 (docs/model-choices.md,
+    /// Questions 2 and 9).
     pub strain_per_step: f64,
     /// Thickness of each clamped layer in units of `R_max`: grains whose centre lies within
     /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.
@@ -266,9 +267,10 @@ pub struct CompressionConfig {
     pub top_layer_slides: bool,
     /// Whether to raise the moment of inertia of the grains whose rotation on a beam would be
     /// faster than the fastest translation of any beam, to the value that makes the two equal
-    /// (scaled rotational inertia, a standard DEM device): the time step is then set by the
-    /// translational channels, ≈ 1.55× longer on `paper` (`crackle timestep`). It slows only
-    /// the spin of the finest grains; every static state is unchanged. Default false (the
+    /// (scaled rotational inertia, a standard DEM device): under the `beam` step rule the time
+    /// step is then set by the translational channels, ≈ 1.55× longer on `paper` (`crackle
+    /// timestep`). It slows only the spin of the finest grains; every static state is
+    /// unchanged. Default false (the
     /// fidelity study has not yet shown that the paper's metrics stay within their spread
     /// across seeds with it on).
     pub rotational_inertia_scaling: bool,
