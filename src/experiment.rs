@@ -429,7 +429,7 @@ pub fn analyze(record: RunRecord, wall_secs: f64) -> RunResult {
             0,
             &c.top,
             &c.bottom,
-            1000,
+            crate::analysis::fragments::BRIDGE_COUNT_CAP,
         ),
         packing_fraction,
         contact_rebuilds: c.contact_rebuilds,

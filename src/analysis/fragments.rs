@@ -62,6 +62,12 @@ pub struct Fragments {
     pub of_grain: Vec<usize>,
 }
 
+/// How far the runs and `crackle analyze` count [`bridge_beams`]: the count matters where it is
+/// small (halves tied by a beam or two; the most a study has reported is 91), and each unit of
+/// flow is a breadth-first search over every intact beam, so an intact million-grain sample
+/// counted to 1 000 took minutes after its run had stopped.
+pub const BRIDGE_COUNT_CAP: usize = 100;
+
 /// The fewest intact beams whose removal would separate, within fragment `fragment`, the
 /// grains of the top layer `top` from those of the bottom layer `bottom` (a unit-capacity
 /// max-flow between them, augmenting paths found breadth first), counted up to `cap`; `None`

@@ -112,7 +112,7 @@ fn bridge_of(
         0,
         &of_role(Role::Top),
         &of_role(Role::Bottom),
-        1000,
+        crackle::analysis::fragments::BRIDGE_COUNT_CAP,
     ))
 }
 
