@@ -85,6 +85,15 @@ fn reference() -> &'static (PathBuf, Vec<(String, String)>) {
     })
 }
 
+/// Sends `SIG{sig}` to `child` (`kill -{sig}`).
+fn signal(child: &Child, sig: &str) {
+    let sent = Command::new("kill")
+        .args([&format!("-{sig}"), &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success(), "kill -{sig} {}", child.id());
+}
+
 fn wait_for(path: &Path, child: &mut Child) {
     let started = Instant::now();
     while !path.exists() {
@@ -109,11 +118,7 @@ fn sigterm_then_resume_is_bit_identical() {
     // The run is staged beside its directory until it ends.
     wait_for(&dir.join("out.partial/checkpoint.bin"), &mut child);
     assert!(!out.exists(), "nothing in --out before the run has ended");
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    signal(&child, "TERM");
     let end = child.wait_with_output().unwrap();
     assert_eq!(end.status.code(), Some(130), "{:?}", end);
     let err = String::from_utf8_lossy(&end.stderr);
@@ -795,13 +800,7 @@ fn a_signal_before_the_compression_exits_130_with_a_message() {
             .unwrap();
         // The paper's sample takes seconds to settle: the signal comes in the middle.
         std::thread::sleep(Duration::from_millis(700));
-        assert!(
-            Command::new("kill")
-                .args([&format!("-{sig}"), &child.id().to_string()])
-                .status()
-                .unwrap()
-                .success()
-        );
+        signal(&child, sig);
         let end = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&end.stderr);
         assert_eq!(end.status.code(), Some(130), "SIG{sig}: {err}");
@@ -831,10 +830,7 @@ fn the_elastic_check_of_a_resumed_run_is_that_of_the_whole_curve() {
     let out = dir.join("out");
     let mut child = command(&out).spawn().unwrap();
     wait_for(&dir.join("out.partial/checkpoint.bin"), &mut child);
-    Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
+    signal(&child, "TERM");
     assert_eq!(child.wait().unwrap().code(), Some(130));
     let read = |d: &Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(d.join("elastic_check.json")).unwrap())
@@ -958,11 +954,7 @@ fn the_cluster_script_stops_resumes_and_finishes() {
         .spawn()
         .unwrap();
     wait_for(&dir.join("out.partial/checkpoint.bin"), &mut first);
-    let status = Command::new("kill")
-        .args(["-TERM", &first.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    signal(&first, "TERM");
     let end = first.wait_with_output().unwrap();
     assert_eq!(end.status.code(), Some(130), "{end:?}");
     assert!(
