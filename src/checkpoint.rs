@@ -9,9 +9,11 @@
 //! A file of another format version, a truncated or altered one, is refused with a message
 //! that says which.
 
+use std::io::Write;
+
 use serde::{Deserialize, Serialize};
 
-use crate::compression::CompressionState;
+use crate::compression::{CompressionState, CompressionStateView};
 use crate::sample::Packing;
 
 /// The magic bytes a checkpoint starts with.
@@ -36,6 +38,36 @@ pub struct Checkpoint {
     /// The particle frames the run's recording was asked for (`crackle run --frames`), so that
     /// a resumed run goes on recording at the same interval; `None` from a version-2 file.
     pub frames: Option<u64>,
+}
+
+/// A [`Checkpoint`] borrowed from a running compression: written with [`write`], it gives the
+/// bytes of [`encode`] without a copy of the sample or the state, so that the checkpoint of a
+/// million grains costs no memory beside the run's (a copied one cost 0.56 GB there).
+#[derive(Debug, Clone, Serialize)]
+pub struct CheckpointView<'a> {
+    /// crackle's version that writes it.
+    pub crackle_version: &'a str,
+    /// The resolved configuration, as TOML.
+    pub config_toml: &'a str,
+    /// The sample.
+    pub packing: &'a Packing,
+    /// The dynamic state.
+    pub state: CompressionStateView<'a>,
+    /// The particle frames the run's recording was asked for.
+    pub frames: Option<u64>,
+}
+
+impl Checkpoint {
+    /// This checkpoint, borrowed.
+    pub fn view(&self) -> CheckpointView<'_> {
+        CheckpointView {
+            crackle_version: &self.crackle_version,
+            config_toml: &self.config_toml,
+            packing: &self.packing,
+            state: self.state.view(),
+            frames: self.frames,
+        }
+    }
 }
 
 /// The layout of version 2: the same, without the frame count.
@@ -68,12 +100,62 @@ pub enum CheckpointError {
 
 /// The checkpoint as bytes.
 pub fn encode(c: &Checkpoint) -> Vec<u8> {
-    let header = [MAGIC, &VERSION.to_le_bytes()].concat();
-    // Serializing plain data into a growing buffer has no failure mode.
-    let mut bytes = postcard::to_extend(c, header).expect("a checkpoint serializes");
-    let sum = crc32fast::hash(&bytes);
-    bytes.extend_from_slice(&sum.to_le_bytes());
-    bytes
+    // Writing plain data into a growing buffer has no failure mode.
+    write(&c.view(), Vec::new()).expect("a checkpoint serializes")
+}
+
+/// Writes the checkpoint `c` to `w` as it is serialized (the layout of the module's header),
+/// and hands `w` back.
+pub fn write<W: std::io::Write>(c: &CheckpointView<'_>, w: W) -> std::io::Result<W> {
+    let failed = std::cell::RefCell::new(None);
+    // postcard writes a byte at a time: the checksum sees the buffer's blocks.
+    let mut w = std::io::BufWriter::with_capacity(
+        1 << 16,
+        Summed {
+            inner: w,
+            sum: crc32fast::Hasher::new(),
+            failed: &failed,
+        },
+    );
+    w.write_all(MAGIC)?;
+    w.write_all(&VERSION.to_le_bytes())?;
+    let w = postcard::to_io(c, w).map_err(|e| {
+        // postcard reports a failed write without its cause: the writer kept it.
+        failed
+            .take()
+            .unwrap_or_else(|| std::io::Error::other(e.to_string()))
+    })?;
+    let Summed { mut inner, sum, .. } = w.into_inner().map_err(|e| e.into_error())?;
+    inner.write_all(&sum.finalize().to_le_bytes())?;
+    Ok(inner)
+}
+
+/// A writer that keeps the CRC-32 of what went through it, and the first error of `inner`.
+struct Summed<'e, W> {
+    inner: W,
+    sum: crc32fast::Hasher,
+    failed: &'e std::cell::RefCell<Option<std::io::Error>>,
+}
+
+impl<W: std::io::Write> std::io::Write for Summed<'_, W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        match self.inner.write(buf) {
+            Ok(n) => {
+                self.sum.update(&buf[..n]);
+                Ok(n)
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => Err(e),
+            Err(e) => {
+                let again = std::io::Error::new(e.kind(), e.to_string());
+                self.failed.borrow_mut().get_or_insert(e);
+                Err(again)
+            }
+        }
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush()
+    }
 }
 
 /// Reads a checkpoint back.
@@ -225,6 +307,43 @@ mod tests {
         for k in 0..4 {
             assert_eq!(q[k].to_bits(), q0[k].to_bits());
         }
+    }
+
+    /// A writer that takes `room` bytes, then fails as a full disk does.
+    #[derive(Debug)]
+    struct Full {
+        room: usize,
+    }
+
+    impl std::io::Write for Full {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if self.room == 0 {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    "no space left on device",
+                ));
+            }
+            let n = buf.len().min(self.room);
+            self.room -= n;
+            Ok(n)
+        }
+
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_failed_write_says_why_wherever_it_fails() {
+        let c = awkward();
+        let len = encode(&c).len();
+        // In the header, in the body, and at the checksum.
+        for room in [3, MAGIC.len() + 10, len - 2] {
+            let e = write(&c.view(), Full { room }).unwrap_err();
+            assert_eq!(e.kind(), std::io::ErrorKind::StorageFull, "room {room}");
+            assert!(e.to_string().contains("no space left"), "room {room}: {e}");
+        }
+        assert!(write(&c.view(), Full { room: len }).is_ok());
     }
 
     #[test]

@@ -16,7 +16,7 @@ use crate::engine::BeamBreak;
 use crate::error::Error;
 use crate::experiment::RunResult;
 use crate::implicit::{ExplicitProbe, ImplicitCheck};
-use crate::io::{write_atomic, write_json, write_run};
+use crate::io::{write_json, write_run};
 use crate::progress::Progress;
 use crate::sample::Packing;
 use crate::telemetry::{RecordingStream, Telemetry};
@@ -77,14 +77,15 @@ pub fn write_checkpoint(
     c: &Compression,
     frames: u64,
 ) -> Result<(), Error> {
-    let bytes = crate::checkpoint::encode(&crate::checkpoint::Checkpoint {
-        crackle_version: env!("CARGO_PKG_VERSION").into(),
-        config_toml: c.config().to_toml(),
-        packing: packing.clone(),
-        state: c.state(),
+    let config_toml = c.config().to_toml();
+    let view = crate::checkpoint::CheckpointView {
+        crackle_version: env!("CARGO_PKG_VERSION"),
+        config_toml: &config_toml,
+        packing,
+        state: c.state_view(),
         frames: Some(frames),
-    });
-    write_atomic(path, &bytes)
+    };
+    crate::io::write_atomic_with(path, |w| crate::checkpoint::write(&view, w).map(|_| ()))
 }
 
 /// Reads the checkpoint file `path`.

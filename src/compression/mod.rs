@@ -125,6 +125,42 @@ pub struct CompressionState {
     pub breaks: Vec<BeamBreak>,
 }
 
+/// A [`CompressionState`] borrowed from the run (or from an owned state): the same bytes when
+/// serialized, field for field, without a copy of the engine's state (see
+/// [`crate::engine::EngineStateView`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct CompressionStateView<'a> {
+    /// The engine's.
+    pub engine: crate::engine::EngineStateView<'a>,
+    /// Beams broken.
+    pub broken: usize,
+    /// Largest stress so far, Pa, and its step.
+    pub peak: (f64, u64),
+    /// Stress after the last step, Pa.
+    pub stress: f64,
+    /// Work done on the sample by the top layer, J.
+    pub work_in: f64,
+    /// The curve so far (rows on the `record_every` grid).
+    pub curve: std::borrow::Cow<'a, [StressPoint]>,
+    /// Every break so far.
+    pub breaks: &'a [BeamBreak],
+}
+
+impl CompressionState {
+    /// This state, borrowed.
+    pub fn view(&self) -> CompressionStateView<'_> {
+        CompressionStateView {
+            engine: self.engine.view(),
+            broken: self.broken,
+            peak: self.peak,
+            stress: self.stress,
+            work_in: self.work_in,
+            curve: std::borrow::Cow::Borrowed(&self.curve),
+            breaks: &self.breaks,
+        }
+    }
+}
+
 /// Sees the run as it goes (the telemetry's entry point). Every method has an empty default.
 /// `Send`, so that the run can go on a worker of the thread pool. An error ends the run at
 /// that step: [`Compression::run`] returns it, and the compression keeps its state up to
@@ -582,8 +618,23 @@ impl Compression {
 
     /// The dynamic state, for a checkpoint.
     pub fn state(&self) -> CompressionState {
+        let v = self.state_view();
         CompressionState {
             engine: self.engine.state(),
+            broken: v.broken,
+            peak: v.peak,
+            stress: v.stress,
+            work_in: v.work_in,
+            curve: v.curve.into_owned(),
+            breaks: v.breaks.to_vec(),
+        }
+    }
+
+    /// The dynamic state, borrowed (what a checkpoint writes; [`Compression::state`] copies
+    /// it): only the curve's rows on the `record_every` grid are copied.
+    pub fn state_view(&self) -> CompressionStateView<'_> {
+        CompressionStateView {
+            engine: self.engine.state_view(),
             broken: self.broken,
             peak: self.peak,
             stress: self.stress,
@@ -594,7 +645,7 @@ impl Compression {
                 .filter(|p| p.step.is_multiple_of(self.record_every))
                 .copied()
                 .collect(),
-            breaks: self.breaks.clone(),
+            breaks: &self.breaks,
         }
     }
 

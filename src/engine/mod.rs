@@ -52,7 +52,7 @@ mod wide;
 pub use bodies::{Bodies, Motion};
 use loads::{EndLoads, beam_loads, contact_loads, dashpots, gather_chunk};
 pub use params::{DEFAULT_DT_FRACTION, DtRule, EngineParams, Integrator};
-pub use state::EngineState;
+pub use state::{EngineState, EngineStateView};
 use step::GearScratch;
 
 pub use wide::Simd;

@@ -20,7 +20,52 @@ pub struct EngineState {
     pub contacts: crate::contacts::ContactList,
 }
 
+/// An [`EngineState`] borrowed from the engine (or from an owned state): it serializes to the
+/// same bytes, field for field, without copying the grains' motion, so that writing a
+/// checkpoint of a million grains costs no memory beside the engine's.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct EngineStateView<'a> {
+    /// Steps taken.
+    pub step: u64,
+    /// Whether the Gear derivatives have been started.
+    pub started: bool,
+    /// Contact list rebuilds so far.
+    pub contact_rebuilds: u64,
+    /// The grains' positions, orientations and their Gear derivatives.
+    pub motion: &'a Motion,
+    /// Which beams are intact.
+    pub intact: &'a [bool],
+    /// The contact candidates with their tangential history.
+    pub contacts: &'a crate::contacts::ContactList,
+}
+
+impl EngineState {
+    /// This state, borrowed.
+    pub fn view(&self) -> EngineStateView<'_> {
+        EngineStateView {
+            step: self.step,
+            started: self.started,
+            contact_rebuilds: self.contact_rebuilds,
+            motion: &self.motion,
+            intact: &self.intact,
+            contacts: &self.contacts,
+        }
+    }
+}
+
 impl Engine {
+    /// The dynamic state, borrowed (what [`Engine::state`] copies).
+    pub fn state_view(&self) -> EngineStateView<'_> {
+        EngineStateView {
+            step: self.step,
+            started: self.started,
+            contact_rebuilds: self.contact_rebuilds,
+            motion: &self.bodies.motion,
+            intact: &self.net.intact,
+            contacts: &self.contact_list,
+        }
+    }
+
     /// The dynamic state (what a checkpoint keeps): everything that the next steps depend on
     /// and that [`Engine::new`] does not rebuild from the bonded sample.
     pub fn state(&self) -> EngineState {

@@ -367,6 +367,21 @@ fn a_sliding_top_layer_resumes_bit_for_bit() {
         a.step();
     }
     let state = a.state();
+    // The checkpoint written from the running compression, borrowed, is the one of its copy.
+    let owned = crackle::checkpoint::Checkpoint {
+        crackle_version: "0.1.0".into(),
+        config_toml: config.to_toml(),
+        packing: tiny_packing().clone(),
+        state: state.clone(),
+        frames: Some(7),
+    };
+    let borrowed = crackle::checkpoint::CheckpointView {
+        state: a.state_view(),
+        ..owned.view()
+    };
+    let written = crackle::checkpoint::write(&borrowed, Vec::new()).unwrap();
+    assert_eq!(written, crackle::checkpoint::encode(&owned));
+    assert_eq!(crackle::checkpoint::decode(&written).unwrap(), owned);
     let mut b = prepare(tiny_packing(), &config).unwrap();
     b.restore(state).unwrap();
     for _ in 0..2000 {
