@@ -21,7 +21,7 @@ fn axial(dt_fraction: f64) -> (f64, f64, f64) {
     let pos = vec![Vector3::zeros(), Vector3::new(2.0 * r, 0.0, 0.0)];
     let rad = vec![r, r];
     let net = BeamNetwork::from_edges(&pos, &rad, &[(0, 1)], 6e9, 0.2);
-    let k = net.section[0].axial_stiffness();
+    let k = net.section(0).axial_stiffness();
     let mut bodies = Bodies::at_rest(&pos, &rad, 3000.0);
     bodies.fixed[0] = true;
     bodies.motion.pos[1].x += 1e-7;

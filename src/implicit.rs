@@ -158,7 +158,7 @@ pub fn solve_clamped(
     let element = |b: usize| {
         let (i, j) = (net.a[b] as usize, net.b[b] as usize);
         let axis = (positions[j] - positions[i]).normalize();
-        stiffness_matrix(&net.section[b], &axis)
+        stiffness_matrix(&net.section(b), &axis)
     };
     // Global index of local DOF k (0..12) of beam b, if unknown.
     let global = |b: usize, k: usize| -> Option<usize> {

@@ -44,6 +44,12 @@
 use nalgebra::{Matrix3, SMatrix, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+/// The shear modulus `G_b = E_b / (2(1+ν_b))` of a beam of Young's modulus `youngs` (Pa) and
+/// Poisson ratio `poisson`, Pa.
+pub fn shear_modulus(youngs: f64, poisson: f64) -> f64 {
+    youngs / (2.0 * (1.0 + poisson))
+}
+
 /// Cross-section and stiffness of one beam (model.md §2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BeamSection {
@@ -70,15 +76,22 @@ impl BeamSection {
     pub fn new(r_a: f64, r_b: f64, l0: f64, youngs: f64, poisson: f64) -> Self {
         let pi = std::f64::consts::PI;
         let area = 1.0 / (1.0 / (pi * r_a * r_a) + 1.0 / (pi * r_b * r_b));
-        let inertia = area * area / (4.0 * pi);
+        Self::of_area(l0, area, youngs, shear_modulus(youngs, poisson), 0.0)
+    }
+
+    /// The section of length `l0` and area `area` of a material with Young's modulus `youngs`,
+    /// shear modulus `shear` (Pa) and shear flexibility `phi`: the moments follow from the
+    /// circular area.
+    pub fn of_area(l0: f64, area: f64, youngs: f64, shear: f64, phi: f64) -> Self {
+        let inertia = area * area / (4.0 * std::f64::consts::PI);
         BeamSection {
             l0,
             area,
             inertia,
             polar: 2.0 * inertia,
             youngs,
-            shear: youngs / (2.0 * (1.0 + poisson)),
-            shear_flexibility: 0.0,
+            shear,
+            shear_flexibility: phi,
         }
     }
 
@@ -151,7 +164,18 @@ impl BeamFrames {
         q_a: &UnitQuaternion<f64>,
         q_b: &UnitQuaternion<f64>,
     ) -> Self {
-        let world = beam_basis(&(r_b - r_a).normalize());
+        Self::from_axis(&(r_b - r_a).normalize(), q_a, q_b)
+    }
+
+    /// Frames for a beam bonded along the unit vector `axis` (from a to b, world frame) with
+    /// grains of orientations `q_a`, `q_b`: the same bits as [`BeamFrames::at_bonding`] of the
+    /// positions whose normalized difference `axis` is.
+    pub fn from_axis(
+        axis: &Vector3<f64>,
+        q_a: &UnitQuaternion<f64>,
+        q_b: &UnitQuaternion<f64>,
+    ) -> Self {
+        let world = beam_basis(axis);
         BeamFrames {
             body_a: q_a.to_rotation_matrix().matrix().transpose() * world,
             body_b: q_b.to_rotation_matrix().matrix().transpose() * world,
@@ -599,22 +623,23 @@ impl Default for Kernels {
 
 impl Kernels {
     /// The kernels of the beams with these sections and frames.
-    pub fn new(sections: &[BeamSection], frames: &[BeamFrames]) -> Self {
-        let Some(first) = sections.first() else {
-            return Kernels::default();
-        };
-        let phi = first.shear_flexibility;
-        if sections.iter().any(|s| s.shear_flexibility != phi) {
-            return Kernels::default();
-        }
-        Kernels {
-            beams: sections
-                .iter()
-                .zip(frames)
-                .map(|(s, f)| BeamKernel::new(s, f))
-                .collect::<Option<Vec<_>>>()
-                .unwrap_or_default(),
-            bend: first.bending_coefficients(),
+    pub fn new(beams: impl IntoIterator<Item = (BeamSection, BeamFrames)>) -> Self {
+        let mut first = None;
+        let kernels = beams
+            .into_iter()
+            .map(|(s, f)| {
+                // One bending block for all: every beam must share the first one's Φ.
+                let phi = *first.get_or_insert(s.shear_flexibility);
+                (s.shear_flexibility == phi).then_some(())?;
+                BeamKernel::new(&s, &f)
+            })
+            .collect::<Option<Vec<_>>>();
+        match (first, kernels) {
+            (Some(phi), Some(beams)) => Kernels {
+                beams,
+                bend: BendCoefficients::for_flexibility(phi),
+            },
+            _ => Kernels::default(),
         }
     }
 }

@@ -9,7 +9,7 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use super::beam::{BeamFrames, BeamSection};
+use super::beam::{BeamFrames, BeamSection, shear_modulus};
 use super::delaunay::{DelaunayError, delaunay_edges};
 
 /// The beams of a sample.
@@ -19,10 +19,21 @@ pub struct BeamNetwork {
     pub a: Vec<u32>,
     /// Grain at end b.
     pub b: Vec<u32>,
-    /// Section and stiffness of each beam.
-    pub section: Vec<BeamSection>,
-    /// End frames in the grains' body frames.
-    pub frames: Vec<BeamFrames>,
+    /// Length of each beam at bonding, m.
+    pub l0: Vec<f64>,
+    /// Cross-section `S` of each beam, m² (the rest of its section follows:
+    /// [`BeamNetwork::section`]).
+    pub area: Vec<f64>,
+    /// Young's modulus `E_b` of every beam, Pa.
+    pub youngs: f64,
+    /// Shear modulus `G_b` of every beam, Pa.
+    pub shear: f64,
+    /// Shear-flexibility parameter `Φ` of every beam ([`crate::bonds::beam`]).
+    pub shear_flexibility: f64,
+    /// The unit chord from a to b at bonding, world frame. The grains are bonded in their
+    /// reference orientation, so it fixes both end frames ([`BeamNetwork::frames`]): 24 bytes
+    /// a beam instead of the frames' 144 (0.46 GB at 10⁶ grains).
+    pub axis: Vec<Vector3<f64>>,
     /// Whether the beam is still intact.
     pub intact: Vec<bool>,
 }
@@ -91,9 +102,7 @@ impl BeamNetwork {
     /// Gives every beam the shear-flexibility parameter `Φ` (`bonds.shear_flexibility`;
     /// 0 is the Euler–Bernoulli element, [`crate::bonds::beam`]).
     pub fn set_shear_flexibility(&mut self, phi: f64) {
-        for s in &mut self.section {
-            *s = s.with_shear_flexibility(phi);
-        }
+        self.shear_flexibility = phi;
     }
 
     /// Bonds the given pairs `(i, j)`, `i < j` (for tests and hand-made networks).
@@ -104,12 +113,15 @@ impl BeamNetwork {
         youngs: f64,
         poisson: f64,
     ) -> Self {
-        let identity = UnitQuaternion::identity();
         let mut net = BeamNetwork {
             a: Vec::with_capacity(edges.len()),
             b: Vec::with_capacity(edges.len()),
-            section: Vec::with_capacity(edges.len()),
-            frames: Vec::with_capacity(edges.len()),
+            l0: Vec::with_capacity(edges.len()),
+            area: Vec::with_capacity(edges.len()),
+            youngs,
+            shear: shear_modulus(youngs, poisson),
+            shear_flexibility: 0.0,
+            axis: Vec::with_capacity(edges.len()),
             intact: vec![true; edges.len()],
         };
         for &(i, j) in edges {
@@ -117,23 +129,42 @@ impl BeamNetwork {
             let (ri, rj) = (positions[i as usize], positions[j as usize]);
             net.a.push(i);
             net.b.push(j);
-            net.section.push(BeamSection::new(
+            let s = BeamSection::new(
                 radii[i as usize],
                 radii[j as usize],
                 (rj - ri).norm(),
                 youngs,
                 poisson,
-            ));
-            net.frames
-                .push(BeamFrames::at_bonding(ri, rj, &identity, &identity));
+            );
+            net.l0.push(s.l0);
+            net.area.push(s.area);
+            net.axis.push((rj - ri).normalize());
         }
         net
     }
 
+    /// The section and stiffness of beam `k` (12 of its 16 numbers are the network's: 16
+    /// bytes a beam are stored instead of 56).
+    pub fn section(&self, k: usize) -> BeamSection {
+        BeamSection::of_area(
+            self.l0[k],
+            self.area[k],
+            self.youngs,
+            self.shear,
+            self.shear_flexibility,
+        )
+    }
+
+    /// The end frames of beam `k` in its grains' body frames (both bonded in the identity
+    /// orientation): the bits of [`BeamFrames::at_bonding`] at bonding.
+    pub fn frames(&self, k: usize) -> BeamFrames {
+        let identity = UnitQuaternion::identity();
+        BeamFrames::from_axis(&self.axis[k], &identity, &identity)
+    }
+
     /// Mean beam length over `R_a + R_b` of the grains it joins, and its largest value.
     pub fn length_ratios(&self, radii: &[f64]) -> (f64, f64) {
-        let ratio =
-            |k: usize| self.section[k].l0 / (radii[self.a[k] as usize] + radii[self.b[k] as usize]);
+        let ratio = |k: usize| self.l0[k] / (radii[self.a[k] as usize] + radii[self.b[k] as usize]);
         let n = self.len().max(1) as f64;
         let mean = (0..self.len()).map(ratio).sum::<f64>() / n;
         let max = (0..self.len()).map(ratio).fold(0.0, f64::max);

@@ -66,7 +66,7 @@ pub(super) fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64, time_s: f64) ->
     (0..net.len())
         .map(|k| {
             let (i, j) = (net.a[k] as usize, net.b[k] as usize);
-            let s = &net.section[k];
+            let s = &net.section(k);
             let m_red = b.mass[i] * b.mass[j] / (b.mass[i] + b.mass[j]);
             let i_red = b.inertia[i] * b.inertia[j] / (b.inertia[i] + b.inertia[j]);
             let mut c = [
@@ -198,8 +198,8 @@ wide_fn! {
                     .flatten();
                 (d, elastic_load_fast(kernel, bend, &d), criterion)
             } else {
-                let s = &net.section[k];
-                let d = deformation_rotated(s, &net.frames[k], pos[i], &rot[i], pos[j], &rot[j]);
+                let s = &net.section(k);
+                let d = deformation_rotated(s, &net.frames(k), pos[i], &rot[i], pos[j], &rot[j]);
                 let criterion = params
                     .breaking
                     .then(|| break_criterion(s, &d, thresholds))

@@ -38,7 +38,6 @@ use crate::contacts::{
     ContactList, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness, viscous_friction,
 };
 use crate::integrate::gear;
-use std::collections::HashSet;
 
 mod bodies;
 mod grains;
@@ -76,7 +75,7 @@ pub struct BeamBreak {
 }
 
 /// The bonded network in motion. Its fields are private: it caches what it derives from
-/// them (the time step's Gear scaling, the dashpots, the kernels, the bonded pairs), and
+/// them (the time step's Gear scaling, the dashpots, the kernels, the beams of each grain), and
 /// the setters below keep those caches true.
 #[derive(Debug, Clone)]
 pub struct Engine {
@@ -125,8 +124,24 @@ pub struct Engine {
     contact_force: Vec<Vector3<f64>>,
     /// Moments of each candidate pair's tangential force on its two grains.
     contact_moment: Vec<(Vector3<f64>, Vector3<f64>)>,
-    /// Pairs held by an intact beam (they feel no contact force).
-    bonded: HashSet<(u32, u32)>,
+}
+
+/// Whether grains `a < b` are held by an intact beam (they feel no contact force): a look
+/// through `a`'s few beams in the incidence index of `net` (no set of the pairs, which took
+/// ≈ 20 bytes a beam).
+fn held_by_a_beam(
+    net: &BeamNetwork,
+    offsets: &[usize],
+    incidence: &[(u32, bool)],
+    a: u32,
+    b: u32,
+) -> bool {
+    incidence[offsets[a as usize]..offsets[a as usize + 1]]
+        .iter()
+        .any(|&(k, end_a)| {
+            let k = k as usize;
+            end_a && net.b[k] == b && net.intact[k]
+        })
 }
 
 /// One contact's force on its first grain, its moments on the two grains, and its updated
@@ -148,10 +163,10 @@ impl Engine {
             return;
         };
         if stale.unwrap_or_else(|| self.contact_list.stale(pos, cp.skin)) {
-            let bonded = &self.bonded;
+            let (net, offsets, incidence) = (&self.net, &self.offsets, &self.incidence);
             self.contact_list
                 .rebuild(pos, &self.bodies.radius, cp.skin, |a, b| {
-                    bonded.contains(&(a, b))
+                    held_by_a_beam(net, offsets, incidence, a, b)
                 });
             self.contact_rebuilds += 1;
         }
@@ -412,13 +427,10 @@ impl Engine {
             contact_list: ContactList::default(),
             contact_force: Vec::new(),
             contact_moment: Vec::new(),
-            bonded: HashSet::new(),
         };
-        engine.kernels = Kernels::new(&engine.net.section, &engine.net.frames);
-        engine.bonded = (0..engine.net.len())
-            .filter(|&k| engine.net.intact[k])
-            .map(|k| (engine.net.a[k], engine.net.b[k]))
-            .collect();
+        engine.kernels = Kernels::new(
+            (0..engine.net.len()).map(|k| (engine.net.section(k), engine.net.frames(k))),
+        );
         engine.set_dt(dt);
         engine
     }
@@ -578,14 +590,14 @@ impl Engine {
             .map(|k| {
                 let (i, j) = (net.a[k] as usize, net.b[k] as usize);
                 let d = deformation(
-                    &net.section[k],
-                    &net.frames[k],
+                    &net.section(k),
+                    &net.frames(k),
                     b.motion.pos[i],
                     &b.motion.q[i],
                     b.motion.pos[j],
                     &b.motion.q[j],
                 );
-                stored_energy(&net.section[k], &d)
+                stored_energy(&net.section(k), &d)
             })
             .sum()
     }

@@ -107,10 +107,6 @@ impl Engine {
         }
         self.bodies.motion = state.motion;
         self.net.intact = state.intact;
-        self.bonded = (0..self.net.len())
-            .filter(|&k| self.net.intact[k])
-            .map(|k| (self.net.a[k], self.net.b[k]))
-            .collect();
         self.step = state.step;
         self.started = state.started;
         self.contact_rebuilds = state.contact_rebuilds;

@@ -112,10 +112,10 @@ impl Engine {
         for (k, dominant) in over {
             let b = &self.bodies;
             let (i, j) = (self.net.a[k] as usize, self.net.b[k] as usize);
-            let s = &self.net.section[k];
+            let s = &self.net.section(k);
             let d = deformation(
                 s,
-                &self.net.frames[k],
+                &self.net.frames(k),
                 b.motion.pos[i],
                 &b.motion.q[i],
                 b.motion.pos[j],
@@ -133,7 +133,6 @@ impl Engine {
             self.loads[k] = EndLoads::default();
             // The pair becomes a contact candidate from this step on.
             let pair = (self.net.a[k], self.net.b[k]);
-            self.bonded.remove(&pair);
             unbonded.push(pair);
         }
         self.contact_list.insert_pairs(&unbonded);

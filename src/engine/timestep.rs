@@ -18,7 +18,7 @@ use crate::bonds::network::BeamNetwork;
 /// the last two), `m`, `I_g`.
 fn stiffnesses(bodies: &Bodies, net: &BeamNetwork, k: usize) -> ([f64; 4], f64, f64) {
     let (a, b) = (net.a[k] as usize, net.b[k] as usize);
-    let s = &net.section[k];
+    let s = &net.section(k);
     let m = bodies.mass[a].min(bodies.mass[b]);
     let i = bodies.inertia[a].min(bodies.inertia[b]);
     let l = s.l0;
@@ -64,7 +64,7 @@ pub fn gershgorin_frequency(bodies: &Bodies, net: &BeamNetwork) -> f64 {
         }
         let (a, b) = (net.a[k] as usize, net.b[k] as usize);
         let axis = (bodies.motion.pos[b] - bodies.motion.pos[a]).normalize();
-        let ke = stiffness_matrix(&net.section[k], &axis);
+        let ke = stiffness_matrix(&net.section(k), &axis);
         let root = |g: usize, dof: usize| {
             if dof < 3 {
                 bodies.mass[g].sqrt()
@@ -223,7 +223,7 @@ mod tests {
         let mut k = DMatrix::<f64>::zeros(n, n);
         for e in 0..net.len() {
             let (a, b) = (net.a[e] as usize, net.b[e] as usize);
-            let ke = stiffness_matrix(&net.section[e], &(pos[b] - pos[a]).normalize());
+            let ke = stiffness_matrix(&net.section(e), &(pos[b] - pos[a]).normalize());
             let dof = |r: usize| if r < 6 { 6 * a + r } else { 6 * b + r - 6 };
             for r in 0..12 {
                 for c in 0..12 {

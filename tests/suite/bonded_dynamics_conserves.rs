@@ -185,7 +185,7 @@ fn a_pulled_beam_breaks_on_the_first_step_past_the_threshold() {
             assert_eq!(b.beam, 0);
             assert_eq!(b.dominant, crackle::bonds::beam::Dominant::Stretching);
             // The stored energy is that of the stretched beam: ½ k Δl².
-            let s = &e.net().section[0];
+            let s = &e.net().section(0);
             let dl = 41.0 * v * e.dt();
             let want = 0.5 * s.axial_stiffness() * dl * dl;
             assert!(
@@ -304,7 +304,7 @@ fn cantilever(integrator: Integrator) {
     let rad = vec![r; n + 1];
     let edges: Vec<(u32, u32)> = (0..n as u32).map(|i| (i, i + 1)).collect();
     let net = BeamNetwork::from_edges(&pos, &rad, &edges, 6e9, 0.2);
-    let section: BeamSection = net.section[0];
+    let section: BeamSection = net.section(0);
     let params = EngineParams {
         breaking: false,
         integrator,
@@ -384,7 +384,7 @@ fn axial_oscillator(params: EngineParams, x0: f64) -> (Engine, f64) {
     let pos = vec![Vector3::zeros(), Vector3::new(2.0 * r, 0.0, 0.0)];
     let rad = vec![r, r];
     let net = BeamNetwork::from_edges(&pos, &rad, &[(0, 1)], 6e9, 0.2);
-    let k = net.section[0].axial_stiffness();
+    let k = net.section(0).axial_stiffness();
     let mut bodies = Bodies::at_rest(&pos, &rad, 3000.0);
     bodies.fixed[0] = true;
     bodies.motion.pos[1].x += x0;

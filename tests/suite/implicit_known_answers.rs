@@ -49,7 +49,7 @@ fn single_axial_beam_reacts_with_its_spring_constant() {
     let (net, pos, roles) = chain(1, l, Vector3::z());
     let (h, d, strain) = (1.0e-3, 5.0e-4, 1.0e-4);
     let sol = solve_clamped(&net, &pos, &roles, h, d, strain).unwrap();
-    let k = net.section[0].axial_stiffness();
+    let k = net.section(0).axial_stiffness();
     assert_eq!(sol.dofs, 0);
     // Answer: F = k δ, δ = ε H.
     assert!(
@@ -69,7 +69,7 @@ fn single_transverse_beam_bends_as_clamped_guided() {
     let (net, pos, roles) = chain(1, l, Vector3::x());
     let (h, strain) = (1.0e-3, 1.0e-5);
     let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
-    let s = &net.section[0];
+    let s = &net.section(0);
     let ei = s.youngs * s.inertia;
     let delta = strain * h;
     assert!(rel(sol.reaction_n, 12.0 * ei * delta / l.powi(3)) < 1e-12);
@@ -189,7 +189,7 @@ fn axial_chain_is_springs_in_series() {
     let (h, strain) = (n as f64 * l, 1.0e-4);
     let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
     assert_eq!(sol.dofs, 6 * (n - 1));
-    let k = net.section[0].axial_stiffness();
+    let k = net.section(0).axial_stiffness();
     let delta = strain * h;
     assert!(rel(sol.reaction_n, k * delta / n as f64) < 1e-10);
     for (i, u) in sol.displacement.iter().enumerate() {
@@ -211,7 +211,7 @@ fn transverse_chain_is_a_clamped_guided_beam() {
     let (net, pos, roles) = chain(n, l, Vector3::x());
     let (h, strain) = (1.0e-3, 1.0e-5);
     let sol = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
-    let s = &net.section[0];
+    let s = &net.section(0);
     let ei = s.youngs * s.inertia;
     let big_l = n as f64 * l;
     let delta = strain * h;
@@ -271,7 +271,7 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
             u.fixed_rows_mut::<3>(3).copy_from(&rot(i));
             u.fixed_rows_mut::<3>(6).copy_from(&disp(j));
             u.fixed_rows_mut::<3>(9).copy_from(&rot(j));
-            (i, j, stiffness_matrix(&net.section[b], &axis), u)
+            (i, j, stiffness_matrix(&net.section(b), &axis), u)
         };
     for b in 0..net.len() {
         let (i, j, ke, u) = element(b, &|g| sol.displacement[g], &|g| sol.rotation[g]);
@@ -280,7 +280,7 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
         residual[j] += f.fixed_rows::<6>(6);
         scale_f = scale_f.max(f.fixed_rows::<3>(0).norm());
     }
-    let l_mean = net.section.iter().map(|s| s.l0).sum::<f64>() / net.len() as f64;
+    let l_mean = net.l0.iter().sum::<f64>() / net.len() as f64;
     for i in (0..n).filter(|&i| sol.unknown[i]) {
         let r = residual[i];
         assert!(
