@@ -623,23 +623,25 @@ impl Default for Kernels {
 
 impl Kernels {
     /// The kernels of the beams with these sections and frames.
-    pub fn new(beams: impl IntoIterator<Item = (BeamSection, BeamFrames)>) -> Self {
+    pub fn new(beams: impl ExactSizeIterator<Item = (BeamSection, BeamFrames)>) -> Self {
+        // Sized once: a vector grown by doubling would hold up to twice the kernels' 64 bytes
+        // a beam, and both its old and new blocks while it grows.
+        let mut kernels = Vec::with_capacity(beams.len());
         let mut first = None;
-        let kernels = beams
-            .into_iter()
-            .map(|(s, f)| {
-                // One bending block for all: every beam must share the first one's Φ.
-                let phi = *first.get_or_insert(s.shear_flexibility);
-                (s.shear_flexibility == phi).then_some(())?;
-                BeamKernel::new(&s, &f)
-            })
-            .collect::<Option<Vec<_>>>();
-        match (first, kernels) {
-            (Some(phi), Some(beams)) => Kernels {
-                beams,
+        for (s, f) in beams {
+            // One bending block for all: every beam must share the first one's Φ.
+            let phi = *first.get_or_insert(s.shear_flexibility);
+            match BeamKernel::new(&s, &f) {
+                Some(k) if s.shear_flexibility == phi => kernels.push(k),
+                _ => return Kernels::default(),
+            }
+        }
+        match first {
+            Some(phi) => Kernels {
+                beams: kernels,
                 bend: BendCoefficients::for_flexibility(phi),
             },
-            _ => Kernels::default(),
+            None => Kernels::default(),
         }
     }
 }

@@ -360,30 +360,37 @@ impl Engine {
                 &mut engine.loads,
             );
             engine.update_contacts(&pos, &vel, &w, false, None);
-            let (f, m) = engine.gather();
+            // The accelerations, in the gather's buffers (at 10⁶ grains each per-grain array
+            // is 24 MB: the start keeps as few as it can).
+            let (mut a, mut alpha) = engine.gather();
             let b = &engine.bodies;
-            let a: Vec<Vector3<f64>> = (0..n).map(|i| f[i] / b.mass[i]).collect();
-            let alpha: Vec<Vector3<f64>> = (0..n).map(|i| m[i] / b.inertia[i]).collect();
+            for i in 0..n {
+                a[i] /= b.mass[i];
+                alpha[i] /= b.inertia[i];
+            }
             (a, alpha)
         };
         let (a0, al0) = accelerations(self, 0.0);
         // The forces now, for the first kick of velocity Verlet.
         self.force = (0..n).map(|i| a0[i] * self.bodies.mass[i]).collect();
         self.moment = (0..n).map(|i| al0[i] * self.bodies.inertia[i]).collect();
+        // The derivatives that need the present accelerations only (the shifted evaluations
+        // below read positions, orientations and velocities, not these).
+        let b = &mut self.bodies;
+        for i in (0..n).filter(|&i| !b.fixed[i]) {
+            b.motion.x2[i] = a0[i] * (0.5 * dt * dt);
+            b.motion.w1[i] = al0[i] * dt;
+            b.motion.w3[i] = Vector3::zeros();
+        }
+        drop((a0, al0));
         let (ap, alp) = accelerations(self, dt);
         let (am, alm) = accelerations(self, -dt);
         let b = &mut self.bodies;
-        for i in 0..n {
-            if b.fixed[i] {
-                continue;
-            }
+        for i in (0..n).filter(|&i| !b.fixed[i]) {
             let jerk = (ap[i] - am[i]) / (2.0 * dt);
             let alpha_dot = (alp[i] - alm[i]) / (2.0 * dt);
-            b.motion.x2[i] = a0[i] * (0.5 * dt * dt);
             b.motion.x3[i] = jerk * (dt * dt * dt / 6.0);
-            b.motion.w1[i] = al0[i] * dt;
             b.motion.w2[i] = alpha_dot * (0.5 * dt * dt);
-            b.motion.w3[i] = Vector3::zeros();
         }
         self.started = true;
     }
