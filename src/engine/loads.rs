@@ -284,15 +284,14 @@ pub(super) fn beam_loads(
 }
 
 wide_fn! {
-    /// The gather of the grains `first..first + force.len()`: each grain's external force,
-    /// its beams' loads in incidence order, then its contacts' in theirs (`contacts`: the
+    /// The gather of the grains `first..first + force.len()`: each grain's beams' loads in
+    /// incidence order, then its contacts' in theirs (`contacts`: the
     /// list and each pair's force on its first grain and moments on both).
     pub(super) fn gather_chunk(
         simd: Simd,
         first: usize,
         force: &mut [Vector3<f64>],
         moment: &mut [Vector3<f64>],
-        external: &[Vector3<f64>],
         loads: &[EndLoads],
         offsets: &[usize],
         incidence: &[(u32, bool)],
@@ -300,7 +299,7 @@ wide_fn! {
     ) {
         for (o, (f_out, m_out)) in force.iter_mut().zip(moment.iter_mut()).enumerate() {
             let i = first + o;
-            let mut f = external[i];
+            let mut f = Vector3::zeros();
             let mut m = Vector3::zeros();
             for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
                 let load = &loads[k as usize];

@@ -89,9 +89,7 @@ pub struct Engine {
     dt: f64,
     /// Steps taken.
     step: u64,
-    /// External force on each grain (gravity, loads), N.
-    external_force: Vec<Vector3<f64>>,
-    /// Force each grain felt in the last step (beams + external), N.
+    /// Force each grain felt in the last step (beams and contacts), N.
     force: Vec<Vector3<f64>>,
     /// Moment each grain felt in the last step, N·m.
     moment: Vec<Vector3<f64>>,
@@ -254,8 +252,8 @@ impl Engine {
         self.contact_history_scratch = history_out;
     }
 
-    /// Each grain's force and moment from its beams' current loads, its contacts and the
-    /// external force, summed in a fixed order.
+    /// Each grain's force and moment from its beams' current loads and its contacts, summed in
+    /// a fixed order.
     fn gather(&self) -> (Vec<Vector3<f64>>, Vec<Vector3<f64>>) {
         let n = self.bodies.len();
         let (mut force, mut moment) = (vec![Vector3::zeros(); n], vec![Vector3::zeros(); n]);
@@ -271,7 +269,6 @@ impl Engine {
             &self.contact_force,
             &self.contact_moment,
         );
-        let external = &self.external_force;
         force
             .par_chunks_mut(GRAIN_CHUNK)
             .zip(moment.par_chunks_mut(GRAIN_CHUNK))
@@ -282,7 +279,6 @@ impl Engine {
                     c * GRAIN_CHUNK,
                     force,
                     moment,
-                    external,
                     &self.loads,
                     &self.offsets,
                     &self.incidence,
@@ -416,7 +412,6 @@ impl Engine {
             params,
             dt,
             step: 0,
-            external_force: vec![Vector3::zeros(); n],
             force: vec![Vector3::zeros(); n],
             moment: vec![Vector3::zeros(); n],
             loads: vec![EndLoads::default(); beams],
@@ -462,7 +457,7 @@ impl Engine {
         &self.params
     }
 
-    /// The force each grain felt in the last step (beams, contacts and external), N.
+    /// The force each grain felt in the last step (beams and contacts), N.
     pub fn forces(&self) -> &[Vector3<f64>] {
         &self.force
     }
@@ -482,11 +477,6 @@ impl Engine {
     pub fn set_position(&mut self, i: usize, p: Vector3<f64>) {
         self.bodies.motion.pos[i] = p;
         self.started = false;
-    }
-
-    /// The external force on grain `i` (gravity, a load), N, from the next step on.
-    pub fn set_external_force(&mut self, i: usize, f: Vector3<f64>) {
-        self.external_force[i] = f;
     }
 
     /// Which instances of the hot loops run (the same bits either way).

@@ -258,7 +258,6 @@ impl Engine {
             &self.contact_moment,
         );
         let (loads, offsets, incidence) = (&self.loads, &self.offsets, &self.incidence);
-        let external = &self.external_force;
         let local_damping = self.params.local_damping;
         let b = &mut self.bodies;
         let (force, moment) = (&mut self.force, &mut self.moment);
@@ -282,9 +281,7 @@ impl Engine {
             .for_each(
                 |(chunk, (m, (fixed, mass, inertia), (f, tq), (q_old, w_old, fwd)))| {
                     let first = chunk * c;
-                    gather_chunk(
-                        simd, first, f, tq, external, loads, offsets, incidence, contacts,
-                    );
+                    gather_chunk(simd, first, f, tq, loads, offsets, incidence, contacts);
                     grains::correct(
                         simd,
                         dt,
