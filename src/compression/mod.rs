@@ -702,8 +702,7 @@ impl Compression {
         progress: &mut dyn Progress,
         observer: &mut dyn Observer,
     ) -> Result<RunRecord, Error> {
-        let total = (self.max_strain / self.schedule.strain_per_step).ceil() as u64
-            + self.schedule.ramp_steps / 2;
+        let total = self.schedule.steps_to(self.max_strain);
         progress.start("compression", total);
         if self.curve.is_empty() {
             let p = self.point();

@@ -35,6 +35,20 @@ impl Schedule {
         self.strain_per_step * steps
     }
 
+    /// The steps after which the strain first reaches `strain` ([`Schedule::strain_at`]
+    /// inverted, ramp included).
+    pub fn steps_to(&self, strain: f64) -> u64 {
+        let r = self.ramp_steps as f64;
+        let s = strain / self.strain_per_step;
+        let steps = if s <= 0.5 * (r + 1.0) {
+            // n(n+1)/(2 n_r) = s during the ramp.
+            0.5 * ((1.0 + 8.0 * r * s).sqrt() - 1.0)
+        } else {
+            s + 0.5 * (r - 1.0)
+        };
+        steps.max(0.0).ceil() as u64
+    }
+
     /// The top layer's speed during step `step`, counted from 1: a linear ramp to `v0`.
     pub fn top_speed(&self, step: u64) -> f64 {
         if step >= self.ramp_steps {
@@ -171,6 +185,29 @@ mod tests {
         assert_eq!(s.strain_at(0.0), 0.0);
         assert_eq!(s.top_speed(10), 2.0);
         assert_eq!(s.top_speed(5), 1.0);
+    }
+
+    #[test]
+    fn the_steps_to_a_strain_are_the_first_that_reach_it() {
+        let s = schedule();
+        // Inside the ramp (10 steps, 5.5e-6 of strain), at its end and after it.
+        for k in 1..400 {
+            let strain = k as f64 * 1.3e-7;
+            let n = s.steps_to(strain);
+            assert!(
+                s.strain_at(n as f64) >= strain * (1.0 - 1e-12),
+                "{strain}: {n} steps reach {}",
+                s.strain_at(n as f64)
+            );
+            assert!(
+                s.strain_at(n as f64 - 1.0) < strain,
+                "{strain}: {} steps already reach it",
+                n - 1
+            );
+        }
+        assert_eq!(s.steps_to(0.0), 0);
+        assert_eq!(s.steps_to(5.5e-6), 10);
+        assert_eq!(s.steps_to(5.5e-6 + 3e-6), 13);
     }
 
     #[test]

@@ -152,7 +152,8 @@ impl Telemetry {
                 .with_colors(colours),
         )?;
         let max_strain = config.compression.max_strain;
-        let total_steps = (max_strain / run.schedule.strain_per_step).ceil() as u64;
+        // The ramp's steps too: a short run on a large sample may be mostly ramp.
+        let total_steps = run.schedule.steps_to(max_strain);
         let t = Telemetry {
             rec,
             writer_stuck: false,
