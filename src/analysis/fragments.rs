@@ -88,72 +88,83 @@ pub fn bridge_beams(
         return None;
     }
     // Nodes: the grains, a source (n) tied to the top grains, a sink (n + 1) to the bottom
-    // ones, with ample capacity; each intact beam inside the fragment two arcs of capacity 1.
-    let (source, sink) = (n, n + 1);
-    let mut arcs: Vec<(usize, usize, i64)> = Vec::new(); // (from, to, capacity)
-    let ample = i64::MAX / 4;
-    for &i in top.iter().filter(|&&i| inside(i)) {
-        arcs.push((source, i as usize, ample));
-    }
-    for &i in bottom.iter().filter(|&&i| inside(i)) {
-        arcs.push((i as usize, sink, ample));
-    }
-    for k in 0..net.a.len() {
-        let (a, b) = (net.a[k], net.b[k]);
-        if net.intact[k] && inside(a) && inside(b) {
-            arcs.push((a as usize, b as usize, 1));
-        }
-    }
-    // Residual graph in CSR form: arc 2j is arcs[j], arc 2j + 1 its reverse.
-    let mut cap_of = Vec::with_capacity(2 * arcs.len());
-    let mut head = Vec::with_capacity(2 * arcs.len());
-    let mut start = vec![0usize; n + 3];
-    for &(u, v, c) in &arcs {
-        start[u + 1] += 1;
-        start[v + 1] += 1;
-        // An undirected beam carries flow either way: its reverse arc has capacity 1 too.
-        cap_of.extend([c, if c == 1 { 1 } else { 0 }]);
-        head.extend([v, u]);
+    // ones, with a capacity the count never reaches; each intact beam inside the fragment two
+    // arcs of capacity 1. Arc 2j is the j-th of `arcs()`, arc 2j + 1 its reverse. Built in
+    // two passes, in 32-bit indices (12 bytes an arc pair and 12 more for its order, where a
+    // list of the arcs first took 48 more: ≈ 0.35 GB at the end of a million-grain run).
+    let (source, sink) = (n as u32, n as u32 + 1);
+    let ample = i32::try_from(cap.saturating_add(1)).unwrap_or(i32::MAX);
+    let arcs = || {
+        let top = top
+            .iter()
+            .filter(|&&i| inside(i))
+            .map(move |&i| (source, i, ample));
+        let bottom = bottom
+            .iter()
+            .filter(|&&i| inside(i))
+            .map(move |&i| (i, sink, ample));
+        let beams = (0..net.a.len())
+            .filter(|&k| net.intact[k] && inside(net.a[k]) && inside(net.b[k]))
+            .map(|k| (net.a[k], net.b[k], 1));
+        top.chain(bottom).chain(beams)
+    };
+    let mut start = vec![0u32; n + 3];
+    let mut arc_count = 0usize;
+    for (u, v, _) in arcs() {
+        start[u as usize + 1] += 1;
+        start[v as usize + 1] += 1;
+        arc_count += 1;
     }
     for i in 0..n + 2 {
         start[i + 1] += start[i];
     }
-    let mut order = vec![0usize; head.len()];
+    // The residual capacities and heads of the arcs, and each node's arcs in CSR order.
+    let mut cap_of = Vec::with_capacity(2 * arc_count);
+    let mut head = Vec::with_capacity(2 * arc_count);
+    let mut order = vec![0u32; 2 * arc_count];
     let mut fill = start.clone();
-    for (j, &(u, v, _)) in arcs.iter().enumerate() {
-        order[fill[u]] = 2 * j;
-        fill[u] += 1;
-        order[fill[v]] = 2 * j + 1;
-        fill[v] += 1;
+    for (j, (u, v, c)) in arcs().enumerate() {
+        // An undirected beam carries flow either way: its reverse arc has capacity 1 too.
+        cap_of.extend([c, if c == 1 { 1 } else { 0 }]);
+        head.extend([v, u]);
+        let j = j as u32;
+        order[fill[u as usize] as usize] = 2 * j;
+        fill[u as usize] += 1;
+        order[fill[v as usize] as usize] = 2 * j + 1;
+        fill[v as usize] += 1;
     }
+    drop(fill);
+    let (source, sink) = (source as usize, sink as usize);
     let mut flow = 0;
-    let mut via = vec![usize::MAX; n + 2];
+    let mut via = vec![u32::MAX; n + 2];
+    let mut queue = std::collections::VecDeque::new();
     while flow < cap {
-        via.fill(usize::MAX);
-        let mut queue = std::collections::VecDeque::from([source]);
-        via[source] = usize::MAX - 1;
+        via.fill(u32::MAX);
+        queue.clear();
+        queue.push_back(source);
+        via[source] = u32::MAX - 1;
         while let Some(u) = queue.pop_front() {
             if u == sink {
                 break;
             }
-            for &arc in &order[start[u]..start[u + 1]] {
-                let v = head[arc];
-                if cap_of[arc] > 0 && via[v] == usize::MAX {
+            for &arc in &order[start[u] as usize..start[u + 1] as usize] {
+                let v = head[arc as usize] as usize;
+                if cap_of[arc as usize] > 0 && via[v] == u32::MAX {
                     via[v] = arc;
                     queue.push_back(v);
                 }
             }
         }
-        if via[sink] == usize::MAX {
+        if via[sink] == u32::MAX {
             break;
         }
         // Unit capacities on the beams: each path carries one.
         let mut v = sink;
         while v != source {
-            let arc = via[v];
+            let arc = via[v] as usize;
             cap_of[arc] -= 1;
             cap_of[arc ^ 1] += 1;
-            v = head[arc ^ 1];
+            v = head[arc ^ 1] as usize;
         }
         flow += 1;
     }
