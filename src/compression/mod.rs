@@ -620,7 +620,7 @@ impl Compression {
     pub fn state(&self) -> CompressionState {
         let v = self.state_view();
         CompressionState {
-            engine: self.engine.state(),
+            engine: v.engine.to_state(),
             broken: v.broken,
             peak: v.peak,
             stress: v.stress,

@@ -39,6 +39,20 @@ pub struct EngineStateView<'a> {
     pub contacts: &'a crate::contacts::ContactList,
 }
 
+impl EngineStateView<'_> {
+    /// The state, copied.
+    pub fn to_state(&self) -> EngineState {
+        EngineState {
+            step: self.step,
+            started: self.started,
+            contact_rebuilds: self.contact_rebuilds,
+            motion: self.motion.clone(),
+            intact: self.intact.to_vec(),
+            contacts: self.contacts.clone(),
+        }
+    }
+}
+
 impl EngineState {
     /// This state, borrowed.
     pub fn view(&self) -> EngineStateView<'_> {
@@ -69,14 +83,7 @@ impl Engine {
     /// The dynamic state (what a checkpoint keeps): everything that the next steps depend on
     /// and that [`Engine::new`] does not rebuild from the bonded sample.
     pub fn state(&self) -> EngineState {
-        EngineState {
-            step: self.step,
-            started: self.started,
-            contact_rebuilds: self.contact_rebuilds,
-            motion: self.bodies.motion.clone(),
-            intact: self.net.intact.clone(),
-            contacts: self.contact_list.clone(),
-        }
+        self.state_view().to_state()
     }
 
     /// Puts the engine (made by [`Engine::new`] for the same sample) into `state`; an error
