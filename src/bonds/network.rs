@@ -143,8 +143,9 @@ impl BeamNetwork {
         net
     }
 
-    /// The section and stiffness of beam `k` (12 of its 16 numbers are the network's: 16
-    /// bytes a beam are stored instead of 56).
+    /// The section and stiffness of beam `k`: of its seven numbers only the length and the
+    /// area are the beam's own (16 bytes a beam are stored instead of 56); the moments follow
+    /// from the area, the moduli and `Φ` are the network's.
     pub fn section(&self, k: usize) -> BeamSection {
         BeamSection::of_area(
             self.l0[k],
