@@ -17,6 +17,11 @@
 //!
 //! Grains with no intact beam are held out (counted); a cluster of grains bonded to neither
 //! layer makes `K` singular and is reported as such before any factorisation.
+//!
+//! Where the compression lets the layers move sideways ([`Sideways`]: the top layer as one
+//! body, or every layer grain on its own between frictionless platens), their horizontal
+//! displacements are unknowns too, with no force on them at equilibrium; the vertical ones
+//! and the rotations stay prescribed.
 
 use std::time::Instant;
 
@@ -39,7 +44,8 @@ use crate::error::Error;
 pub struct ElasticSolution {
     /// The strain solved for (compression positive).
     pub strain: f64,
-    /// Unknowns of the linear system (6 per free, bonded grain).
+    /// Unknowns of the linear system (6 per free, bonded grain; 2 per layer grain, or layer,
+    /// that slides sideways).
     pub dofs: usize,
     /// Stored nonzeros of the matrix's lower triangle.
     pub nonzeros: usize,
@@ -65,16 +71,63 @@ pub struct ElasticSolution {
     pub solve_secs: f64,
 }
 
-/// Degrees of freedom of the clamped problem: for each grain its first unknown (6
-/// consecutive), or `None` if it is clamped or held out.
+/// How the grains of the layers may move sideways, as in the compression
+/// (`compression.top_layer_slides`, `compression.frictionless_platens`); vertically they
+/// move as prescribed and they never rotate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Sideways {
+    /// Both layers clamped, the paper's protocol.
+    #[default]
+    Clamped,
+    /// The top layer translates sideways as one rigid body: two unknowns that its grains share.
+    TopLayer,
+    /// Every grain of both layers translates sideways on its own (frictionless platens): two
+    /// unknowns each. Nothing then holds a bonded cluster from sliding sideways as a whole,
+    /// which deforms no beam; the first layer grain of each cluster is held to fix that
+    /// translation, and [`solve_compression`] moves each cluster back so that its centre of
+    /// mass keeps its place, as in the dynamics, where no sideways force acts from outside.
+    Grains,
+}
+
+impl Sideways {
+    /// The sideways freedom of the layers that `c` (a compression section) gives.
+    pub fn of(c: &crate::config::CompressionConfig) -> Self {
+        if c.frictionless_platens {
+            Sideways::Grains
+        } else if c.top_layer_slides {
+            Sideways::TopLayer
+        } else {
+            Sideways::Clamped
+        }
+    }
+}
+
+/// Degrees of freedom of the problem: for each free grain its first unknown (6
+/// consecutive), for each layer grain that slides its first sideways unknown (x, then y;
+/// shared by the grains of a layer that slides as one body), `None` where clamped or held
+/// out. The free grains are numbered first, in grain order.
 struct Dofs {
     first: Vec<Option<usize>>,
+    sideways: Vec<Option<usize>>,
+    /// The bonded cluster of each grain (a representative grain).
+    cluster: Vec<usize>,
     count: usize,
     held_out: usize,
 }
 
+impl Dofs {
+    /// The unknown of grain `i`'s local degree of freedom `k` (0–2 displacement, 3–5 rotation).
+    fn index(&self, i: usize, k: usize) -> Option<usize> {
+        match (self.first[i], self.sideways[i]) {
+            (Some(f), _) => Some(f + k),
+            (None, Some(f)) if k < 2 => Some(f + k),
+            _ => None,
+        }
+    }
+}
+
 /// Numbers the unknowns and rejects clusters bonded to neither clamped layer.
-fn number_dofs(net: &BeamNetwork, roles: &[Role]) -> Result<Dofs, Error> {
+fn number_dofs(net: &BeamNetwork, roles: &[Role], sideways: Sideways) -> Result<Dofs, Error> {
     let n = roles.len();
     let mut parent: Vec<usize> = (0..n).collect();
     fn find(parent: &mut [usize], mut i: usize) -> usize {
@@ -126,8 +179,38 @@ fn number_dofs(net: &BeamNetwork, roles: &[Role]) -> Result<Dofs, Error> {
             count += 6;
         }
     }
+    let mut lateral = vec![None; n];
+    match sideways {
+        Sideways::Clamped => {}
+        Sideways::TopLayer => {
+            let top: Vec<usize> = (0..n)
+                .filter(|&i| roles[i] == Role::Top && bonded[i])
+                .collect();
+            if !top.is_empty() {
+                for &i in &top {
+                    lateral[i] = Some(count);
+                }
+                count += 2;
+            }
+        }
+        Sideways::Grains => {
+            let mut held = vec![false; n];
+            for i in (0..n).filter(|&i| roles[i] != Role::Free && bonded[i]) {
+                let r = find(&mut parent, i);
+                if held[r] {
+                    lateral[i] = Some(count);
+                    count += 2;
+                } else {
+                    held[r] = true;
+                }
+            }
+        }
+    }
+    let cluster = (0..n).map(|i| find(&mut parent, i)).collect();
     Ok(Dofs {
         first,
+        sideways: lateral,
+        cluster,
         count,
         held_out,
     })
@@ -144,7 +227,38 @@ pub fn solve_clamped(
     diameter_m: f64,
     strain: f64,
 ) -> Result<ElasticSolution, Error> {
-    let dofs = number_dofs(net, roles)?;
+    let layers = Layers {
+        roles,
+        sideways: Sideways::Clamped,
+        masses: None,
+    };
+    solve_layers(net, positions, &layers, height_m, diameter_m, strain)
+}
+
+/// The layers of a linear problem: each grain's role, how the layers' grains may move
+/// sideways, and (for [`Sideways::Grains`]) the grains' masses, kg, by which each cluster is
+/// moved back to keep its centre of mass (`None`: the held grain of each cluster stays put).
+#[derive(Debug, Clone, Copy)]
+pub struct Layers<'a> {
+    /// Each grain's role.
+    pub roles: &'a [Role],
+    /// How the layers' grains may move sideways.
+    pub sideways: Sideways,
+    /// The grains' masses, kg.
+    pub masses: Option<&'a [f64]>,
+}
+
+/// [`solve_clamped`] with the layers' sideways freedom of `layers`.
+pub fn solve_layers(
+    net: &BeamNetwork,
+    positions: &[Vector3<f64>],
+    layers: &Layers,
+    height_m: f64,
+    diameter_m: f64,
+    strain: f64,
+) -> Result<ElasticSolution, Error> {
+    let roles = layers.roles;
+    let dofs = number_dofs(net, roles, layers.sideways)?;
     let n = roles.len();
     // Prescribed displacement of each clamped grain (rotations zero).
     let delta = strain * height_m;
@@ -163,7 +277,7 @@ pub fn solve_clamped(
     // Global index of local DOF k (0..12) of beam b, if unknown.
     let global = |b: usize, k: usize| -> Option<usize> {
         let g = if k < 6 { net.a[b] } else { net.b[b] } as usize;
-        dofs.first[g].map(|f| f + k % 6)
+        dofs.index(g, k % 6)
     };
     // The diagonal first, for the Jacobi scaling.
     let mut diag = vec![0.0; dofs.count];
@@ -216,7 +330,27 @@ pub fn solve_clamped(
                     displacement[i] = Vector3::from_fn(|k, _| x[f + k] * scale[f + k]);
                     rotation[i] = Vector3::from_fn(|k, _| x[f + 3 + k] * scale[f + 3 + k]);
                 }
-                None => displacement[i] = prescribed(i),
+                None => {
+                    displacement[i] = prescribed(i);
+                    if let Some(f) = dofs.sideways[i] {
+                        displacement[i].x = x[f] * scale[f];
+                        displacement[i].y = x[f + 1] * scale[f + 1];
+                    }
+                }
+            }
+        }
+        if let (Sideways::Grains, Some(masses)) = (layers.sideways, layers.masses) {
+            // Each cluster back to its centre of mass (a rigid translation: no beam changes).
+            let mut sums = std::collections::BTreeMap::<usize, (Vector3<f64>, f64)>::new();
+            for i in (0..n).filter(|&i| dofs.first[i].is_some() || roles[i] != Role::Free) {
+                let e = sums.entry(dofs.cluster[i]).or_default();
+                e.0 += masses[i] * displacement[i];
+                e.1 += masses[i];
+            }
+            for i in (0..n).filter(|&i| dofs.first[i].is_some() || roles[i] != Role::Free) {
+                let (moment, mass) = sums[&dofs.cluster[i]];
+                displacement[i].x -= moment.x / mass;
+                displacement[i].y -= moment.y / mass;
             }
         }
         let mut reaction_n = 0.0;
@@ -346,12 +480,18 @@ impl ImplicitCheck {
     }
 }
 
-/// Solves the clamped network of a compression set up but not yet run.
+/// Solves the network of a compression set up but not yet run, its layers held as the
+/// compression holds them ([`Sideways::of`]).
 pub fn solve_compression(c: &Compression, strain: f64) -> Result<ElasticSolution, Error> {
-    solve_clamped(
+    let layers = Layers {
+        roles: &c.roles,
+        sideways: Sideways::of(&c.config().compression),
+        masses: Some(&c.engine.bodies().mass),
+    };
+    solve_layers(
         c.engine.net(),
         &c.initial_positions,
-        &c.roles,
+        &layers,
         c.height_m,
         c.diameter_m,
         strain,

@@ -223,6 +223,8 @@ pub struct Compression {
     local_damping: (f64, f64),
     /// The top layer's mass, kg, when it slides sideways (`compression.top_layer_slides`).
     top_sliding_mass: Option<f64>,
+    /// Whether each layer grain slides sideways on its own (`compression.frictionless_platens`).
+    frictionless_platens: bool,
     post_peak_strain: f64,
     max_strain: f64,
     record_every: u64,
@@ -388,6 +390,7 @@ impl Compression {
             stop_fraction: c.stop_stress_fraction,
             local_damping: (c.local_damping, c.local_damping_cutoff),
             top_sliding_mass,
+            frictionless_platens: c.frictionless_platens,
             post_peak_strain: c.post_peak_strain,
             max_strain: c.max_strain,
             record_every: c.record_every,
@@ -499,9 +502,10 @@ impl Compression {
     pub fn step(&mut self) -> Vec<BeamBreak> {
         let v = self.schedule.top_speed(self.engine.steps() + 1);
         if self.engine.steps() <= self.schedule.ramp_steps {
-            // The lateral velocity is the sliding layer's own (zero when clamped).
-            let lateral = self.engine.velocity(self.top[0] as usize);
+            // The lateral velocity is each grain's own: zero when clamped, the layer's when it
+            // slides as one body, the grain's when the platens are frictionless.
             for &i in &self.top {
+                let lateral = self.engine.velocity(i as usize);
                 self.engine
                     .set_prescribed_velocity(i as usize, Vector3::new(lateral.x, lateral.y, -v));
             }
@@ -520,6 +524,9 @@ impl Compression {
         self.broken += breaks.len();
         if let Some(mass) = self.top_sliding_mass {
             self.slide_top_layer(mass, v);
+        }
+        if self.frictionless_platens {
+            self.slide_layer_grains(v);
         }
         let force = self.top_force();
         self.stress = force / self.area_m2();
@@ -547,6 +554,23 @@ impl Compression {
         let lateral = Vector3::new(u.x + fx / mass * dt, u.y + fy / mass * dt, -v);
         for &i in &self.top {
             self.engine.set_prescribed_velocity(i as usize, lateral);
+        }
+    }
+
+    /// Moves every layer grain on by one step of Newton's law for its own horizontal motion,
+    /// `m du/dt = F_xy` (symplectic Euler, as [`Compression::slide_top_layer`]), the vertical
+    /// speed staying the layer's (`-v` on top, 0 at the bottom): frictionless platens.
+    fn slide_layer_grains(&mut self, v: f64) {
+        let dt = self.engine.dt();
+        for (layer, vz) in [(&self.bottom, 0.0), (&self.top, -v)] {
+            for &i in layer {
+                let i = i as usize;
+                let f = self.engine.forces()[i];
+                let m = self.engine.bodies().mass[i];
+                let u = self.engine.velocity(i);
+                let lateral = Vector3::new(u.x + f.x / m * dt, u.y + f.y / m * dt, vz);
+                self.engine.set_prescribed_velocity(i, lateral);
+            }
         }
     }
 

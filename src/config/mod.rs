@@ -301,6 +301,15 @@ impl Config {
                 ),
             });
         }
+        if c.top_layer_slides && c.frictionless_platens {
+            return Err(ConfigError::Invalid {
+                param: "compression.frictionless_platens".into(),
+                value: "true".into(),
+                allowed: "false while compression.top_layer_slides is true (the top layer \
+                          slides either as one rigid body or grain by grain)"
+                    .into(),
+            });
+        }
         Ok(())
     }
 

@@ -276,6 +276,7 @@ pub const PARAMS: &[Param] = &[
         r(Closed(0.0), Closed(1.0)),
     ),
     p("compression.top_layer_slides", "–", Bool),
+    p("compression.frictionless_platens", "–", Bool),
     p("compression.rotational_inertia_scaling", "–", Bool),
     p(
         "compression.grain_order",

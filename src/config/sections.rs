@@ -265,6 +265,14 @@ pub struct CompressionConfig {
     /// bottom layer stays fixed. Default false: both layers clamped, as in the paper
     /// (docs/model-choices.md, Question 4).
     pub top_layer_slides: bool,
+    /// Whether every grain of both layers, still moving vertically as prescribed (the bottom
+    /// at rest, the top down at `v0`) and not rotating, translates sideways on its own under
+    /// the horizontal force on it, with its own mass (`m du/dt = F_xy`): frictionless platens.
+    /// The layers then spread with the sample's lateral (Poisson) expansion instead of holding
+    /// its ends, so the sample is loaded as uniformly along its height as its grains allow,
+    /// without the barrel that rigid clamps make. Not with `top_layer_slides`. Default false:
+    /// both layers clamped, as in the paper (docs/model-choices.md, Question 16).
+    pub frictionless_platens: bool,
     /// Whether to raise the moment of inertia of the grains whose rotation on a beam would be
     /// faster than the fastest translation of any beam, to the value that makes the two equal
     /// (scaled rotational inertia, a standard DEM device): under the `beam` step rule the time
@@ -343,6 +351,7 @@ impl Default for CompressionConfig {
             local_damping: 0.0,
             local_damping_cutoff: 0.0,
             top_layer_slides: false,
+            frictionless_platens: false,
             rotational_inertia_scaling: false,
             grain_order: crate::sample::GrainOrder::Sedimentation,
             contact_damping_dt: 2.0 / 3.0,

@@ -356,12 +356,21 @@ fn a_sliding_top_layer_conserves_the_lateral_momentum() {
     );
 }
 
-/// The sliding layer's velocity is part of the state a checkpoint keeps: a run restored from
-/// the state at step 2 000 goes on bit for bit as the run that was never stopped.
+/// The sliding layer's velocity (or each layer grain's, with frictionless platens) is part of
+/// the state a checkpoint keeps: a run restored from the state at step 2 000 goes on bit for
+/// bit as the run that was never stopped.
 #[test]
 fn a_sliding_top_layer_resumes_bit_for_bit() {
+    for grain_by_grain in [false, true] {
+        resumes_bit_for_bit(grain_by_grain);
+    }
+}
+
+/// The layer slides as one body (`top_layer_slides`) or grain by grain (`frictionless_platens`).
+fn resumes_bit_for_bit(grain_by_grain: bool) {
     let mut config = tiny_config(1);
-    config.compression.top_layer_slides = true;
+    config.compression.top_layer_slides = !grain_by_grain;
+    config.compression.frictionless_platens = grain_by_grain;
     let mut a = prepare(tiny_packing(), &config).unwrap();
     for _ in 0..2000 {
         a.step();
@@ -395,6 +404,113 @@ fn a_sliding_top_layer_resumes_bit_for_bit() {
     );
     assert_eq!(a.engine.motion().pos, b.engine.motion().pos);
     assert_eq!(a.engine.motion().x1, b.engine.motion().x1);
+}
+
+/// `compression.frictionless_platens`: nothing outside the sample pushes it sideways, so with
+/// no damping anywhere the horizontal momentum of all its grains, both layers' included, stays
+/// what a kick of the top layer gave it (to within a step's impulse, as for the sliding layer
+/// above); with the layers clamped, the bottom layer's reaction takes it away.
+#[test]
+fn frictionless_platens_conserve_the_lateral_momentum() {
+    fn kept(frictionless: bool) -> f64 {
+        let mut config = tiny_config(1);
+        config.compression.frictionless_platens = frictionless;
+        config.compression.strain_per_step = 0.0;
+        config.compression.beam_damping_ratio = 0.0;
+        config.compression.contact_damping_dt = 0.0;
+        let mut c = prepare(tiny_packing(), &config).unwrap();
+        for &i in &c.top.clone() {
+            c.engine
+                .set_prescribed_velocity(i as usize, nalgebra::Vector3::new(0.05, 0.0, 0.0));
+        }
+        let momentum = |c: &crackle::compression::Compression| -> f64 {
+            (0..c.roles.len())
+                .map(|i| c.engine.bodies().mass[i] * c.engine.velocity(i).x)
+                .sum()
+        };
+        let p0 = momentum(&c);
+        for _ in 0..3000 {
+            c.step();
+        }
+        (momentum(&c) - p0) / p0
+    }
+    let frictionless = kept(true);
+    assert!(
+        frictionless.abs() < 1e-2,
+        "frictionless platens: the momentum changed by {frictionless} of the kick"
+    );
+    let clamped = kept(false);
+    assert!(
+        clamped.abs() > 0.05,
+        "clamped layers take momentum out of the sample: changed by {clamped}"
+    );
+}
+
+/// Frictionless platens let the layers spread with the sample. Compressed elastically (to
+/// `ε = 0.002`, before the first break), an elastic cylinder between frictionless platens
+/// expands sideways uniformly, `u_r = ν ε r` at every height; between rigid clamps its ends
+/// cannot expand, and the sample bulges into a barrel. Measured by the radial strain (the
+/// least-squares slope of `u_r` on `r`) of three sets of grains: the layers', that of the free
+/// grains in the quarters of the height next to the layers ("ends") and at mid-height (the
+/// quarter about the middle). Clamped, the layers' is zero. Frictionless, the layers spread,
+/// but less than the sample: their grains move down together, so a layer is not compressed
+/// itself and expands only as the sample drags it. And the barrel is flatter: the ends'
+/// strain is a larger share of the middle's than between clamps.
+#[test]
+fn frictionless_platens_let_the_layers_spread_with_the_sample() {
+    /// The radial strains of the layers, the ends and the middle.
+    fn radial_strains(frictionless: bool) -> [f64; 3] {
+        use crackle::compression::Role;
+        let mut config = tiny_config(1);
+        config.compression.frictionless_platens = frictionless;
+        let mut c = prepare(tiny_packing(), &config).unwrap();
+        while c.strain() < 0.002 {
+            let broke = c.step();
+            assert!(broke.is_empty(), "a beam broke before ε = 0.002");
+        }
+        let p0 = &c.initial_positions;
+        let n = p0.len() as f64;
+        let centre = p0.iter().fold(nalgebra::Vector3::zeros(), |a, p| a + p) / n;
+        let (z_lo, z_hi) = p0
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+                (a.min(p.z), b.max(p.z))
+            });
+        let (mid, eighth) = (0.5 * (z_lo + z_hi), 0.125 * (z_hi - z_lo));
+        let slope = |keep: &dyn Fn(usize) -> bool| {
+            let (mut ur, mut rr) = (0.0, 0.0);
+            for i in (0..p0.len()).filter(|&i| keep(i)) {
+                let r = (p0[i] - centre).xy();
+                let u = (c.engine.motion().pos[i] - p0[i]).xy();
+                ur += u.dot(&r);
+                rr += r.norm_squared();
+            }
+            ur / rr
+        };
+        let free = |i: usize| c.roles[i] == Role::Free;
+        [
+            slope(&|i| !free(i)),
+            slope(&|i| free(i) && (p0[i].z - mid).abs() > 2.0 * eighth),
+            slope(&|i| free(i) && (p0[i].z - mid).abs() < eighth),
+        ]
+    }
+    let [layers, ends, middle] = radial_strains(true);
+    assert!(
+        middle > 0.0 && layers > 0.0 && layers < middle,
+        "frictionless: the layers' radial strain {layers:e}, the middle's {middle:e}"
+    );
+    let [clamped, clamped_ends, clamped_middle] = radial_strains(false);
+    assert!(
+        clamped == 0.0 && clamped_middle > 0.0,
+        "clamped: the layers' radial strain {clamped:e}, the middle's {clamped_middle:e}"
+    );
+    // Measured on the tiny sample: 0.92 frictionless, 0.86 clamped.
+    assert!(
+        ends / middle > clamped_ends / clamped_middle,
+        "the barrel: the ends expand {} of the middle frictionless, {} clamped",
+        ends / middle,
+        clamped_ends / clamped_middle
+    );
 }
 
 /// `compression.rotational_inertia_scaling`: the finest grains' moments of inertia are raised

@@ -48,6 +48,10 @@ fn out_of_range_values_name_the_parameter() {
         ),
         ("[material]\nbeam_poisson = 0.5", "material.beam_poisson"),
         (
+            "[compression]\ntop_layer_slides = true\nfrictionless_platens = true",
+            "compression.frictionless_platens",
+        ),
+        (
             "[material]\ndensity_kg_m3 = -3000.0",
             "material.density_kg_m3",
         ),

@@ -11,15 +11,20 @@
 //!   displacement): reaction `12 E I δ / L³` and deflection `w(ξ) = −δ (3ξ² − 2ξ³)` at the
 //!   nodes, exact for cubic Euler–Bernoulli elements under nodal loads;
 //! - a cluster bonded to neither layer is reported as the cause of a singular matrix;
+//! - one inclined beam between layers that slide sideways (frictionless platens, or a top
+//!   layer on a lateral bearing): the top end slides until the force on it is vertical, so
+//!   the beam's compliance is `cos²α/k + sin²α/(12 E I/l³)`;
 //! - on a sedimented sample: every free grain in equilibrium (`K u = 0` at free DOFs) and
-//!   Clapeyron's theorem `½ uᵀ K u = ½ F δ` to round-off.
+//!   Clapeyron's theorem `½ uᵀ K u = ½ F δ` to round-off; between frictionless platens the
+//!   layer grains too are in sideways equilibrium, and the energy is at most the clamped
+//!   one's (fewer constraints, the same prescribed shortening).
 
 use crate::common;
 
 use crackle::bonds::beam::{BreakThresholds, stiffness_matrix};
 use crackle::bonds::network::BeamNetwork;
 use crackle::compression::Role;
-use crackle::implicit::{predicted_first_break, solve_clamped};
+use crackle::implicit::{Layers, Sideways, predicted_first_break, solve_clamped, solve_layers};
 use nalgebra::{SVector, Vector3};
 
 const E: f64 = 6.0e10;
@@ -91,6 +96,47 @@ fn inclined_beam_break_is_predicted_from_both_terms() {
     let criterion =
         (delta * alpha.sin() / (l * th.strain)).powi(2) + delta * alpha.cos() / (l * th.angle);
     assert!((criterion - 1.0).abs() < 1e-9, "criterion {criterion}");
+}
+
+/// A beam at `α` to the load axis from the bottom layer to the top one, whose top end slides
+/// sideways (on its own, or with its layer): pushed down by `δ`, the end moves sideways until
+/// the force on it is vertical. A vertical force `F` stretches the beam by `F cos α / k` and
+/// deflects it (clamped–guided: neither end turns) by `F sin α / k_t`, `k_t = 12 E I / l³`,
+/// which together move the end down by `F (cos²α/k + sin²α/k_t)`. Clamped, the same beam is
+/// stiffer.
+#[test]
+fn inclined_beam_between_sliding_layers_reacts_with_its_series_compliance() {
+    let (l, alpha) = (2.0 * R, 35f64.to_radians());
+    let (net, pos, roles) = chain(1, l, Vector3::new(alpha.sin(), 0.0, alpha.cos()));
+    let (h, strain) = (1.0e-3, 1.0e-6);
+    let s = net.section(0);
+    let (k, kt) = (s.axial_stiffness(), 12.0 * s.youngs * s.inertia / l.powi(3));
+    let compliance = alpha.cos().powi(2) / k + alpha.sin().powi(2) / kt;
+    let delta = strain * h;
+    for sideways in [Sideways::Grains, Sideways::TopLayer] {
+        let layers = Layers {
+            roles: &roles,
+            sideways,
+            masses: None,
+        };
+        let sol = solve_layers(&net, &pos, &layers, h, 5.0e-4, strain).unwrap();
+        assert_eq!(
+            sol.dofs, 2,
+            "{sideways:?}: the top grain's two sideways unknowns"
+        );
+        assert!(
+            rel(sol.reaction_n, delta / compliance) < 1e-9,
+            "{sideways:?}: reaction {} N, the series compliance gives {} N",
+            sol.reaction_n,
+            delta / compliance
+        );
+        // The end slid along the beam's lean (+x), by the vertical force's lateral give.
+        let slide = delta / compliance * alpha.sin() * alpha.cos() * (1.0 / kt - 1.0 / k);
+        assert!(rel(sol.displacement[1].x, slide) < 1e-9, "{sideways:?}");
+        assert!(sol.displacement[1].y.abs() < 1e-12 * slide.abs());
+    }
+    let clamped = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    assert!(clamped.reaction_n > 1.01 * delta / compliance);
 }
 
 /// The predicted first break reads the end angle as the dynamics does: a solution whose only
@@ -252,6 +298,45 @@ fn floating_cluster_is_named_as_the_cause() {
 #[test]
 fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
     let (packing, _, config) = common::small();
+    let clamped = network_in_equilibrium(packing, config);
+    // Between frictionless platens the layers' grains are in sideways equilibrium too, and the
+    // clamped solution is one of the fields that meet the platens' fewer constraints: the
+    // energy (and with it the reaction) is at most the clamped one's, and each bonded cluster
+    // keeps its centre of mass.
+    let mut frictionless = config.clone();
+    frictionless.compression.frictionless_platens = true;
+    let sliding = network_in_equilibrium(packing, &frictionless);
+    assert!(
+        sliding.energy_j < clamped.energy_j,
+        "frictionless {} J, clamped {} J",
+        sliding.energy_j,
+        clamped.energy_j
+    );
+    let c = crackle::experiment::prepare(packing, &frictionless).unwrap();
+    let mass = &c.engine.bodies().mass;
+    let (moment, total) = (0..packing.len())
+        .filter(|&i| sliding.unknown[i] || c.roles[i] != Role::Free)
+        .fold((Vector3::zeros(), 0.0), |(p, m), i| {
+            (p + mass[i] * sliding.displacement[i], m + mass[i])
+        });
+    let scale = sliding
+        .displacement
+        .iter()
+        .map(|u| u.xy().norm())
+        .fold(0.0, f64::max);
+    assert!(
+        (moment.xy() / total).norm() < 1e-9 * scale,
+        "the centre of mass moved sideways by {:?} (largest sideways displacement {scale})",
+        moment.xy() / total
+    );
+}
+
+/// The checks of [`sample_network_is_in_equilibrium_and_stores_the_reaction_work`] on one
+/// configuration; returns the solution.
+fn network_in_equilibrium(
+    packing: &crackle::sample::Packing,
+    config: &crackle::Config,
+) -> crackle::implicit::ElasticSolution {
     let c = crackle::experiment::prepare(packing, config).unwrap();
     let strain = 1.0e-4;
     let sol = crackle::implicit::solve_compression(&c, strain).unwrap();
@@ -287,6 +372,23 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
             r.fixed_rows::<3>(0).norm() < 1e-8 * scale_f
                 && r.fixed_rows::<3>(3).norm() < 1e-8 * scale_f * l_mean,
             "grain {i} not in equilibrium: {r:?} (largest beam force {scale_f})"
+        );
+    }
+    if config.compression.frictionless_platens {
+        // Every layer grain but one a cluster slides freely: the sideways forces on them
+        // vanish, and with them their sum over each cluster, the held grain's included.
+        let layer: Vec<usize> = (0..n).filter(|&i| c.roles[i] != Role::Free).collect();
+        let net_sideways = layer
+            .iter()
+            .fold(Vector3::zeros(), |a, &i| a + residual[i].fixed_rows::<3>(0));
+        let stuck = layer
+            .iter()
+            .filter(|&&i| residual[i].fixed_rows::<2>(0).norm() > 1e-8 * scale_f)
+            .count();
+        assert!(
+            net_sideways.xy().norm() < 1e-8 * scale_f && stuck <= 1,
+            "layers: net sideways force {:?}, {stuck} grains not in equilibrium",
+            net_sideways.xy()
         );
     }
     let delta = strain * c.height_m;
@@ -328,6 +430,7 @@ fn sample_network_is_in_equilibrium_and_stores_the_reaction_work() {
     // Linear: twice the strain, twice the reaction.
     let twice = crackle::implicit::solve_compression(&c, 2.0 * strain).unwrap();
     assert!(rel(twice.reaction_n, 2.0 * sol.reaction_n) < 1e-9);
+    sol
 }
 
 /// The quasi-static limit of the explicit dynamics is the implicit solution: on a small
@@ -345,6 +448,13 @@ fn explicit_run_converges_to_the_implicit_solution() {
 #[test]
 fn shear_flexible_run_converges_to_the_implicit_solution() {
     explicit_matches_implicit("[bonds]\nshear_flexibility = 1.0\n");
+}
+
+/// The same between frictionless platens: the explicit run's layer grains slide by Newton's
+/// law, the implicit solution's are in sideways equilibrium.
+#[test]
+fn frictionless_run_converges_to_the_implicit_solution() {
+    explicit_matches_implicit("[compression]\nfrictionless_platens = true\n");
 }
 
 fn explicit_matches_implicit(extra: &str) {
