@@ -779,6 +779,9 @@ impl Compression {
             }
         };
         progress.finish();
+        // The analysis of the record comes next: the steps' working memory need not sit
+        // beside it (a later step rebuilds it).
+        self.engine.release_working_memory();
         Ok(self.record(stop))
     }
 

@@ -161,6 +161,7 @@ impl Engine {
 
     /// Advances one time step; returns the beams that broke in it, in beam order.
     pub fn step(&mut self) -> Vec<BeamBreak> {
+        self.rebuild_working_memory();
         if !self.started {
             self.start();
         }

@@ -513,6 +513,26 @@ fn frictionless_platens_let_the_layers_spread_with_the_sample() {
     );
 }
 
+/// The working memory an ended run frees (`Engine::release_working_memory`) is rebuilt by the
+/// next step: a run released at step 1 500 and again at step 9 000, while beams break,
+/// goes on bit for bit as the run that never released it.
+#[test]
+fn released_working_memory_is_rebuilt_bit_for_bit() {
+    let config = tiny_config(1);
+    let mut a = prepare(tiny_packing(), &config).unwrap();
+    let mut b = prepare(tiny_packing(), &config).unwrap();
+    for step in 0..11_000 {
+        if step == 1500 || step == 9000 {
+            b.engine.release_working_memory();
+        }
+        assert_eq!(a.step(), b.step(), "the breaks of step {step}");
+    }
+    assert!(a.broken > 0, "beams broke in the released stretch");
+    assert_eq!(a.engine.motion().pos, b.engine.motion().pos);
+    assert_eq!(a.engine.motion().x1, b.engine.motion().x1);
+    assert_eq!(a.engine.forces(), b.engine.forces());
+}
+
 /// `compression.rotational_inertia_scaling`: the finest grains' moments of inertia are raised
 /// until no beam's rotation outpaces the fastest translation, so the step grows by exactly the
 /// ratio of the two limits (`crackle timestep`), no mass and no inertia is lowered, and the
