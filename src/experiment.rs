@@ -257,7 +257,8 @@ pub fn prepare(packing: &Packing, config: &Config) -> Result<Compression, Error>
         );
         if !(crossing.is_finite() && crossing > 0.0) {
             return Err(Error::Setup(format!(
-                "bursts.tc_crossing_fraction: the implicit modulus of the sample ({modulus:.3e}                  Pa) gives no wave crossing time; set bursts.tc_steps instead"
+                "bursts.tc_crossing_fraction: the implicit modulus of the sample ({modulus:.3e} Pa) \
+                 gives no wave crossing time; set bursts.tc_steps instead"
             )));
         }
         c.set_tc_steps(fraction * crossing);
