@@ -290,20 +290,26 @@ fn local_damping_lets_go_below_its_cutoff() {
 /// gives it (to within a step's impulse); with the layer clamped (its velocity held) the same kick breaks that balance by
 /// far more, so the test tells a sliding layer from a clamped one (and a wrong sign or mass
 /// from a right one).
+/// The tiny sample held at its strain with no damping anywhere, `set` applied to its
+/// configuration, and its top layer kicked sideways at 0.05 m/s.
+fn kicked_sideways(set: impl Fn(&mut Config)) -> crackle::compression::Compression {
+    let mut config = tiny_config(1);
+    set(&mut config);
+    config.compression.strain_per_step = 0.0;
+    config.compression.beam_damping_ratio = 0.0;
+    config.compression.contact_damping_dt = 0.0;
+    let mut c = prepare(tiny_packing(), &config).unwrap();
+    for &i in &c.top.clone() {
+        c.engine
+            .set_prescribed_velocity(i as usize, nalgebra::Vector3::new(0.05, 0.0, 0.0));
+    }
+    c
+}
+
 #[test]
 fn a_sliding_top_layer_conserves_the_lateral_momentum() {
     fn imbalance(slides: bool, steps: u32) -> (f64, f64, f64) {
-        let mut config = tiny_config(1);
-        config.compression.top_layer_slides = slides;
-        config.compression.strain_per_step = 0.0;
-        config.compression.beam_damping_ratio = 0.0;
-        config.compression.contact_damping_dt = 0.0;
-        let mut c = prepare(tiny_packing(), &config).unwrap();
-        let u = 0.05;
-        for &i in &c.top.clone() {
-            c.engine
-                .set_prescribed_velocity(i as usize, nalgebra::Vector3::new(u, 0.0, 0.0));
-        }
+        let mut c = kicked_sideways(|config| config.compression.top_layer_slides = slides);
         let above: Vec<usize> = (0..c.roles.len())
             .filter(|&i| c.roles[i] != crackle::compression::Role::Bottom)
             .collect();
@@ -413,16 +419,9 @@ fn resumes_bit_for_bit(grain_by_grain: bool) {
 #[test]
 fn frictionless_platens_conserve_the_lateral_momentum() {
     fn kept(frictionless: bool) -> f64 {
-        let mut config = tiny_config(1);
-        config.compression.frictionless_platens = frictionless;
-        config.compression.strain_per_step = 0.0;
-        config.compression.beam_damping_ratio = 0.0;
-        config.compression.contact_damping_dt = 0.0;
-        let mut c = prepare(tiny_packing(), &config).unwrap();
-        for &i in &c.top.clone() {
-            c.engine
-                .set_prescribed_velocity(i as usize, nalgebra::Vector3::new(0.05, 0.0, 0.0));
-        }
+        let mut c = kicked_sideways(|config| {
+            config.compression.frictionless_platens = frictionless;
+        });
         let momentum = |c: &crackle::compression::Compression| -> f64 {
             (0..c.roles.len())
                 .map(|i| c.engine.bodies().mass[i] * c.engine.velocity(i).x)
