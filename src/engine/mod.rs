@@ -104,6 +104,9 @@ pub struct Engine {
     rot: Vec<Matrix3<f64>>,
     /// The beams' kernels, if every beam has one (else none: the general element is used).
     kernels: Kernels,
+    /// Whether the steps' working memory is freed ([`Engine::release_working_memory`]): the
+    /// kernels may be empty by design (a beam with no kernel), so their length cannot say.
+    released: bool,
     /// Per-grain buffers of the Gear step, kept between steps.
     scratch: GearScratch,
     /// Rebuilds of the contact candidate list so far.
@@ -419,6 +422,7 @@ impl Engine {
             threshold_factors: Vec::new(),
             rot: Vec::new(),
             kernels: Kernels::default(),
+            released: true,
             scratch: GearScratch::default(),
             contact_rebuilds: 0,
             contact_history_scratch: Vec::new(),
@@ -586,18 +590,19 @@ impl Engine {
         self.loads = Vec::new();
         self.scratch = GearScratch::default();
         self.contact_history_scratch = Vec::new();
+        self.released = true;
     }
 
-    /// Rebuilds what [`Engine::release_working_memory`] freed, if it was.
+    /// Rebuilds what [`Engine::release_working_memory`] freed, if it was (and, once, what
+    /// [`Engine::new`] starts without).
     fn rebuild_working_memory(&mut self) {
+        if !self.released {
+            return;
+        }
         let beams = self.net.len();
-        if self.loads.len() != beams {
-            self.loads = vec![EndLoads::default(); beams];
-        }
-        if self.kernels.beams.len() != beams {
-            self.kernels =
-                Kernels::new((0..beams).map(|k| (self.net.section(k), self.net.frames(k))));
-        }
+        self.loads = vec![EndLoads::default(); beams];
+        self.kernels = Kernels::new((0..beams).map(|k| (self.net.section(k), self.net.frames(k))));
+        self.released = false;
     }
 
     /// Elastic energy stored in the intact beams, J.
