@@ -341,14 +341,14 @@ pub fn solve_layers(
         }
         if let (Sideways::Grains, Some(masses)) = (layers.sideways, layers.masses) {
             // Each cluster back to its centre of mass (a rigid translation: no beam changes).
-            let mut sums = std::collections::BTreeMap::<usize, (Vector3<f64>, f64)>::new();
+            let mut sums = vec![(Vector3::zeros(), 0.0); n];
             for i in (0..n).filter(|&i| dofs.first[i].is_some() || roles[i] != Role::Free) {
-                let e = sums.entry(dofs.cluster[i]).or_default();
+                let e = &mut sums[dofs.cluster[i]];
                 e.0 += masses[i] * displacement[i];
                 e.1 += masses[i];
             }
             for i in (0..n).filter(|&i| dofs.first[i].is_some() || roles[i] != Role::Free) {
-                let (moment, mass) = sums[&dofs.cluster[i]];
+                let (moment, mass) = sums[dofs.cluster[i]];
                 displacement[i].x -= moment.x / mass;
                 displacement[i].y -= moment.y / mass;
             }
