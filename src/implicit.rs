@@ -21,7 +21,10 @@
 //! Where the compression lets the layers move sideways ([`Sideways`]: the top layer as one
 //! body, or every layer grain on its own between frictionless platens), their horizontal
 //! displacements are unknowns too, with no force on them at equilibrium; the vertical ones
-//! and the rotations stay prescribed.
+//! and the rotations stay prescribed. Where the top layer turns as one rigid body
+//! (`compression.top_layer_tilts`), its small rotation `θ` about its centre of mass `C` is
+//! three unknowns more: each of its grains moves by `u + θ × (r − C)` and turns by `θ`, the
+//! body in equilibrium of force and moment.
 
 use std::time::Instant;
 
@@ -71,9 +74,9 @@ pub struct ElasticSolution {
     pub solve_secs: f64,
 }
 
-/// How the grains of the layers may move sideways, as in the compression
-/// (`compression.top_layer_slides`, `compression.frictionless_platens`); vertically they
-/// move as prescribed and they never rotate.
+/// How the grains of the layers may move sideways and turn, as in the compression
+/// (`compression.top_layer_slides`, `compression.frictionless_platens`,
+/// `compression.top_layer_tilts`); vertically their layer moves as prescribed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Sideways {
     /// Both layers clamped, the paper's protocol.
@@ -87,6 +90,14 @@ pub enum Sideways {
     /// translation, and [`solve_compression`] moves each cluster back so that its centre of
     /// mass keeps its place, as in the dynamics, where no sideways force acts from outside.
     Grains,
+    /// The top layer turns as one rigid body about its centre of mass (three unknowns its
+    /// grains share), and with `slides` translates sideways too (two more); the bottom layer
+    /// stays clamped. The centre is the masses' ([`Layers::masses`]), else the grains'
+    /// centroid.
+    TopBody {
+        /// Whether the body also translates sideways.
+        slides: bool,
+    },
 }
 
 impl Sideways {
@@ -94,6 +105,10 @@ impl Sideways {
     pub fn of(c: &crate::config::CompressionConfig) -> Self {
         if c.frictionless_platens {
             Sideways::Grains
+        } else if c.top_layer_tilts {
+            Sideways::TopBody {
+                slides: c.top_layer_slides,
+            }
         } else if c.top_layer_slides {
             Sideways::TopLayer
         } else {
@@ -109,6 +124,9 @@ impl Sideways {
 struct Dofs {
     first: Vec<Option<usize>>,
     sideways: Vec<Option<usize>>,
+    /// The top layer's rigid body: its first rotation unknown (3 consecutive), for each of
+    /// its grains.
+    turns: Vec<Option<usize>>,
     /// The bonded cluster of each grain (a representative grain).
     cluster: Vec<usize>,
     count: usize,
@@ -123,6 +141,59 @@ impl Dofs {
             (None, Some(f)) if k < 2 => Some(f + k),
             _ => None,
         }
+    }
+
+    /// The unknowns that grain `i`'s local degree of freedom `k` is made of, with their
+    /// coefficients, and whether the degree of freedom also carries a prescribed part: a
+    /// single unknown of coefficient 1 unless the grain turns with the top layer, where a
+    /// displacement is `u_k + (θ × d)_k` (`d` the grain's offset from the body's centre) and
+    /// a rotation `θ_k`.
+    fn terms(&self, i: usize, k: usize, d: &Vector3<f64>) -> Terms {
+        let mut t = Terms::default();
+        let Some(th) = self.turns[i] else {
+            if let Some(g) = self.index(i, k) {
+                t.push(g, 1.0);
+            } else {
+                t.prescribed = true;
+            }
+            return t;
+        };
+        if k >= 3 {
+            t.push(th + k - 3, 1.0);
+            return t;
+        }
+        if k < 2
+            && let Some(s) = self.sideways[i]
+        {
+            t.push(s + k, 1.0);
+        }
+        // (θ × d)_k = θ_{k+1} d_{k+2} − θ_{k+2} d_{k+1}, indices mod 3.
+        let (k1, k2) = ((k + 1) % 3, (k + 2) % 3);
+        t.push(th + k1, d[k2]);
+        t.push(th + k2, -d[k1]);
+        t.prescribed = true;
+        t
+    }
+}
+
+/// The unknowns of one local degree of freedom (at most three), with their coefficients.
+#[derive(Debug, Clone, Copy, Default)]
+struct Terms {
+    items: [(usize, f64); 3],
+    len: usize,
+    /// Whether the degree of freedom carries a prescribed displacement too (a clamped one, or
+    /// one of the turning top layer).
+    prescribed: bool,
+}
+
+impl Terms {
+    fn push(&mut self, g: usize, c: f64) {
+        self.items[self.len] = (g, c);
+        self.len += 1;
+    }
+
+    fn iter(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.items[..self.len].iter().copied()
     }
 }
 
@@ -180,8 +251,26 @@ fn number_dofs(net: &BeamNetwork, roles: &[Role], sideways: Sideways) -> Result<
         }
     }
     let mut lateral = vec![None; n];
+    let mut turns = vec![None; n];
     match sideways {
         Sideways::Clamped => {}
+        Sideways::TopBody { slides } => {
+            let top: Vec<usize> = (0..n)
+                .filter(|&i| roles[i] == Role::Top && bonded[i])
+                .collect();
+            if !top.is_empty() {
+                for &i in &top {
+                    turns[i] = Some(count);
+                }
+                count += 3;
+                if slides {
+                    for &i in &top {
+                        lateral[i] = Some(count);
+                    }
+                    count += 2;
+                }
+            }
+        }
         Sideways::TopLayer => {
             let top: Vec<usize> = (0..n)
                 .filter(|&i| roles[i] == Role::Top && bonded[i])
@@ -210,6 +299,7 @@ fn number_dofs(net: &BeamNetwork, roles: &[Role], sideways: Sideways) -> Result<
     Ok(Dofs {
         first,
         sideways: lateral,
+        turns,
         cluster,
         count,
         held_out,
@@ -274,10 +364,24 @@ pub fn solve_layers(
         let axis = (positions[j] - positions[i]).normalize();
         stiffness_matrix(&net.section(b), &axis)
     };
-    // Global index of local DOF k (0..12) of beam b, if unknown.
-    let global = |b: usize, k: usize| -> Option<usize> {
+    // The turning top layer's centre: its grains' centre of mass (or centroid).
+    let centre = {
+        let top = (0..n).filter(|&i| roles[i] == Role::Top);
+        let (sum, weight) = top.fold((Vector3::zeros(), 0.0), |(s, w), i| {
+            let m = layers.masses.map_or(1.0, |m| m[i]);
+            (s + m * positions[i], w + m)
+        });
+        if weight > 0.0 {
+            sum / weight
+        } else {
+            Vector3::zeros()
+        }
+    };
+    let offset = |g: usize| positions[g] - centre;
+    // The unknowns of local DOF k (0..12) of beam b.
+    let global = |b: usize, k: usize| -> Terms {
         let g = if k < 6 { net.a[b] } else { net.b[b] } as usize;
-        dofs.index(g, k % 6)
+        dofs.terms(g, k % 6, &offset(g))
     };
     // The diagonal first, for the Jacobi scaling.
     let mut diag = vec![0.0; dofs.count];
@@ -286,28 +390,31 @@ pub fn solve_layers(
     let kes: Vec<_> = beams.iter().map(|&b| element(b)).collect();
     for (&b, ke) in beams.iter().zip(&kes) {
         for k in 0..12 {
-            if let Some(g) = global(b, k) {
-                diag[g] += ke[(k, k)];
+            for (g, c) in global(b, k).iter() {
+                diag[g] += ke[(k, k)] * c * c;
             }
         }
     }
     let scale: Vec<f64> = diag.iter().map(|&d| 1.0 / d.sqrt()).collect();
     for (&b, ke) in beams.iter().zip(&kes) {
         let known = [prescribed(net.a[b] as usize), prescribed(net.b[b] as usize)];
+        let terms: [Terms; 12] = std::array::from_fn(|k| global(b, k));
         for r in 0..12 {
-            let Some(gr) = global(b, r) else { continue };
-            for c in 0..12 {
-                match global(b, c) {
-                    Some(gc) if gc <= gr => {
-                        triplets.push(Triplet::new(gr, gc, ke[(r, c)] * scale[gr] * scale[gc]))
-                    }
-                    Some(_) => {}
-                    None => {
-                        // A clamped DOF: translations carry the prescribed displacement.
-                        if c % 6 < 3 {
-                            let u = known[c / 6][c % 3];
-                            rhs[gr] -= ke[(r, c)] * u * scale[gr];
+            for (gr, cr) in terms[r].iter() {
+                for (c, tc) in terms.iter().enumerate() {
+                    for (gc, cc) in tc.iter() {
+                        if gc <= gr {
+                            triplets.push(Triplet::new(
+                                gr,
+                                gc,
+                                ke[(r, c)] * cr * cc * scale[gr] * scale[gc],
+                            ));
                         }
+                    }
+                    // A prescribed part: translations carry the layer's displacement.
+                    if tc.prescribed && c % 6 < 3 {
+                        let u = known[c / 6][c % 3];
+                        rhs[gr] -= ke[(r, c)] * cr * u * scale[gr];
                     }
                 }
             }
@@ -335,6 +442,11 @@ pub fn solve_layers(
                     if let Some(f) = dofs.sideways[i] {
                         displacement[i].x = x[f] * scale[f];
                         displacement[i].y = x[f + 1] * scale[f + 1];
+                    }
+                    if let Some(f) = dofs.turns[i] {
+                        let theta = Vector3::from_fn(|k, _| x[f + k] * scale[f + k]);
+                        displacement[i] += theta.cross(&offset(i));
+                        rotation[i] = theta;
                     }
                 }
             }

@@ -225,6 +225,8 @@ pub struct Compression {
     top_sliding_mass: Option<f64>,
     /// Whether each layer grain slides sideways on its own (`compression.frictionless_platens`).
     frictionless_platens: bool,
+    /// Whether the top layer turns as one rigid body (`compression.top_layer_tilts`).
+    top_tilts: bool,
     post_peak_strain: f64,
     max_strain: f64,
     record_every: u64,
@@ -391,6 +393,7 @@ impl Compression {
             local_damping: (c.local_damping, c.local_damping_cutoff),
             top_sliding_mass,
             frictionless_platens: c.frictionless_platens,
+            top_tilts: c.top_layer_tilts,
             post_peak_strain: c.post_peak_strain,
             max_strain: c.max_strain,
             record_every: c.record_every,
@@ -501,7 +504,11 @@ impl Compression {
     /// One time step; returns the beams that broke in it.
     pub fn step(&mut self) -> Vec<BeamBreak> {
         let v = self.schedule.top_speed(self.engine.steps() + 1);
-        if self.engine.steps() <= self.schedule.ramp_steps {
+        if self.top_tilts {
+            if self.engine.steps() <= self.schedule.ramp_steps {
+                self.move_top_body(v, false);
+            }
+        } else if self.engine.steps() <= self.schedule.ramp_steps {
             // The lateral velocity is each grain's own: zero when clamped, the layer's when it
             // slides as one body, the grain's when the platens are frictionless.
             for &i in &self.top {
@@ -522,7 +529,9 @@ impl Compression {
             });
         let breaks = self.engine.step();
         self.broken += breaks.len();
-        if let Some(mass) = self.top_sliding_mass {
+        if self.top_tilts {
+            self.move_top_body(v, true);
+        } else if let Some(mass) = self.top_sliding_mass {
             self.slide_top_layer(mass, v);
         }
         if self.frictionless_platens {
@@ -554,6 +563,64 @@ impl Compression {
         let lateral = Vector3::new(u.x + fx / mass * dt, u.y + fy / mass * dt, -v);
         for &i in &self.top {
             self.engine.set_prescribed_velocity(i as usize, lateral);
+        }
+    }
+
+    /// Sets the top layer's grains moving as one rigid body (`compression.top_layer_tilts`):
+    /// each at `V + ω × (r − C)` and turning at `ω`, `C` the layer's centre of mass, `V_z =
+    /// −v`. With `newton`, first one step of the body's laws of motion under the force `F` and
+    /// the moment `τ` about `C` that the sample exerted on it in the last step: `I dω/dt = τ −
+    /// ω × Iω` (Euler's equations, `I` the layer's inertia tensor about `C` now) and, when the
+    /// layer slides (`top_layer_slides`), `M dV_xy/dt = F_xy`; symplectic Euler, as
+    /// [`Compression::slide_top_layer`]. Otherwise the body's lateral velocity stays zero. The
+    /// body's state is read back from its grains' velocities, so a checkpoint keeps it.
+    fn move_top_body(&mut self, v: f64, newton: bool) {
+        let slides = self.top_sliding_mass.is_some();
+        let b = self.engine.bodies();
+        let (pos, mass, inertia) = (&b.motion.pos, &b.mass, &b.inertia);
+        let dt = self.engine.dt();
+        let (mut mtot, mut moment, mut momentum) = (0.0, Vector3::zeros(), Vector3::zeros());
+        for &i in &self.top {
+            let i = i as usize;
+            mtot += mass[i];
+            moment += mass[i] * pos[i];
+            momentum += mass[i] * b.motion.x1[i] / dt;
+        }
+        let centre = moment / mtot;
+        let mut velocity = if slides {
+            Vector3::new(momentum.x / mtot, momentum.y / mtot, 0.0)
+        } else {
+            Vector3::zeros()
+        };
+        let mut omega = b.motion.w0[self.top[0] as usize];
+        if newton {
+            let (f, m) = (self.engine.forces(), self.engine.moments());
+            let (mut force, mut torque) = (Vector3::zeros(), Vector3::zeros());
+            let mut tensor = nalgebra::Matrix3::zeros();
+            for &i in &self.top {
+                let i = i as usize;
+                let d = pos[i] - centre;
+                force += f[i];
+                torque += d.cross(&f[i]) + m[i];
+                tensor += nalgebra::Matrix3::identity() * (inertia[i] + mass[i] * d.norm_squared())
+                    - mass[i] * d * d.transpose();
+            }
+            // The tensor of a body of grains is positive definite (each grain's own inertia is).
+            if let Some(inverse) = tensor.try_inverse() {
+                omega += inverse * (torque - omega.cross(&(tensor * omega))) * dt;
+            }
+            if slides {
+                velocity.x += force.x / mtot * dt;
+                velocity.y += force.y / mtot * dt;
+            }
+        }
+        velocity.z = -v;
+        for k in 0..self.top.len() {
+            let i = self.top[k] as usize;
+            let d = self.engine.bodies().motion.pos[i] - centre;
+            self.engine
+                .set_prescribed_velocity(i, velocity + omega.cross(&d));
+            self.engine.set_prescribed_angular_velocity(i, omega);
         }
     }
 

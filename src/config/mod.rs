@@ -310,6 +310,15 @@ impl Config {
                     .into(),
             });
         }
+        if c.top_layer_tilts && c.frictionless_platens {
+            return Err(ConfigError::Invalid {
+                param: "compression.top_layer_tilts".into(),
+                value: "true".into(),
+                allowed: "false while compression.frictionless_platens is true (the top layer \
+                          turns as one rigid body, or its grains slide one by one)"
+                    .into(),
+            });
+        }
         Ok(())
     }
 

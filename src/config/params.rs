@@ -277,6 +277,7 @@ pub const PARAMS: &[Param] = &[
     ),
     p("compression.top_layer_slides", "–", Bool),
     p("compression.frictionless_platens", "–", Bool),
+    p("compression.top_layer_tilts", "–", Bool),
     p("compression.rotational_inertia_scaling", "–", Bool),
     p(
         "compression.grain_order",

@@ -273,6 +273,14 @@ pub struct CompressionConfig {
     /// without the barrel that rigid clamps make. Not with `top_layer_slides`. Default false:
     /// both layers clamped, as in the paper (docs/model-choices.md, Question 16).
     pub frictionless_platens: bool,
+    /// Whether the top layer, still rigid with its centre of mass moving down at `v0`, also
+    /// turns as one body about its centre of mass under the moment the sample exerts on it
+    /// (`I dω/dt = τ − ω × Iω`, about all three axes): a platen on a spherical seat, or the
+    /// reading of the paper's "clamped rigidly to each other" in which only the layer's descent
+    /// is prescribed. With `top_layer_slides` it slides sideways as well. Not with
+    /// `frictionless_platens`. Default false: both layers clamped (docs/model-choices.md,
+    /// Question 17).
+    pub top_layer_tilts: bool,
     /// Whether to raise the moment of inertia of the grains whose rotation on a beam would be
     /// faster than the fastest translation of any beam, to the value that makes the two equal
     /// (scaled rotational inertia, a standard DEM device): under the `beam` step rule the time
@@ -352,6 +360,7 @@ impl Default for CompressionConfig {
             local_damping_cutoff: 0.0,
             top_layer_slides: false,
             frictionless_platens: false,
+            top_layer_tilts: false,
             rotational_inertia_scaling: false,
             grain_order: crate::sample::GrainOrder::Sedimentation,
             contact_damping_dt: 2.0 / 3.0,

@@ -547,6 +547,13 @@ impl Engine {
         self.bodies.motion.x1[i] = v * self.dt;
     }
 
+    /// Changes the prescribed angular velocity of a fixed grain `i` (rad/s) without
+    /// restarting the integrator, as [`Engine::set_prescribed_velocity`] does its velocity.
+    pub fn set_prescribed_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
+        debug_assert!(self.bodies.fixed[i], "grain {i} is not fixed");
+        self.bodies.motion.w0[i] = w;
+    }
+
     /// Sets the angular velocity of grain `i` (rad/s).
     pub fn set_angular_velocity(&mut self, i: usize, w: Vector3<f64>) {
         self.bodies.motion.w0[i] = w;

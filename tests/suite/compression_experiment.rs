@@ -367,16 +367,18 @@ fn a_sliding_top_layer_conserves_the_lateral_momentum() {
 /// bit as the run that was never stopped.
 #[test]
 fn a_sliding_top_layer_resumes_bit_for_bit() {
-    for grain_by_grain in [false, true] {
-        resumes_bit_for_bit(grain_by_grain);
+    for (grain_by_grain, turns) in [(false, false), (true, false), (false, true)] {
+        resumes_bit_for_bit(grain_by_grain, turns);
     }
 }
 
-/// The layer slides as one body (`top_layer_slides`) or grain by grain (`frictionless_platens`).
-fn resumes_bit_for_bit(grain_by_grain: bool) {
+/// The layer slides as one body (`top_layer_slides`), turning too (`top_layer_tilts`), or
+/// grain by grain (`frictionless_platens`).
+fn resumes_bit_for_bit(grain_by_grain: bool, turns: bool) {
     let mut config = tiny_config(1);
     config.compression.top_layer_slides = !grain_by_grain;
     config.compression.frictionless_platens = grain_by_grain;
+    config.compression.top_layer_tilts = turns;
     let mut a = prepare(tiny_packing(), &config).unwrap();
     for _ in 0..2000 {
         a.step();
@@ -408,8 +410,126 @@ fn resumes_bit_for_bit(grain_by_grain: bool) {
         a.engine.velocity(top).xy().norm() > 0.0,
         "the layer has moved sideways"
     );
+    if turns {
+        assert!(
+            a.engine.motion().w0[top].norm() > 0.0,
+            "the layer has turned"
+        );
+    }
     assert_eq!(a.engine.motion().pos, b.engine.motion().pos);
     assert_eq!(a.engine.motion().x1, b.engine.motion().x1);
+    assert_eq!(a.engine.motion().w0, b.engine.motion().w0);
+}
+
+/// `compression.top_layer_tilts`: the top layer is a rigid body that turns under the moment
+/// of the sample. Held at its strain with no damping anywhere and the layer set turning about
+/// a horizontal axis through its centre of mass `C`, the angular momentum about `C` of
+/// everything above the bottom layer (`Σ m (r − C) × v + I ω`, the layer's grains included)
+/// changes only by the moment the bottom layer exerts (the force that holds the layer's
+/// centre in place acts at `C`; the bottom's is the reaction to the sample's forces and
+/// moments on it), to within a step's impulse, as the sliding layer's momentum above; a
+/// clamped layer, whose motion is
+/// held whatever the sample does, breaks that balance by far more. And the layer stays rigid:
+/// its grains keep their distances, and all turn by the same rotation.
+#[test]
+fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
+    use nalgebra::Vector3;
+    fn run(turns: bool) -> (f64, f64, f64, f64) {
+        let mut config = tiny_config(1);
+        config.compression.top_layer_tilts = turns;
+        config.compression.strain_per_step = 0.0;
+        config.compression.beam_damping_ratio = 0.0;
+        config.compression.contact_damping_dt = 0.0;
+        let mut c = prepare(tiny_packing(), &config).unwrap();
+        let b = c.engine.bodies();
+        let top: Vec<usize> = c.top.iter().map(|&i| i as usize).collect();
+        let mtot: f64 = top.iter().map(|&i| b.mass[i]).sum();
+        let centre = top
+            .iter()
+            .map(|&i| b.mass[i] * b.motion.pos[i])
+            .sum::<Vector3<f64>>()
+            / mtot;
+        // The layer's rim at 0.05 m/s about x.
+        let omega = Vector3::new(0.05 / (0.5 * c.diameter_m), 0.0, 0.0);
+        for &i in &top {
+            let d = c.engine.bodies().motion.pos[i] - centre;
+            c.engine.set_prescribed_velocity(i, omega.cross(&d));
+            c.engine.set_prescribed_angular_velocity(i, omega);
+        }
+        let above: Vec<usize> = (0..c.roles.len())
+            .filter(|&i| c.roles[i] != crackle::compression::Role::Bottom)
+            .collect();
+        let momentum = |c: &crackle::compression::Compression| -> Vector3<f64> {
+            let b = c.engine.bodies();
+            above
+                .iter()
+                .map(|&i| {
+                    b.mass[i] * (b.motion.pos[i] - centre).cross(&c.engine.velocity(i))
+                        + b.inertia[i] * b.motion.w0[i]
+                })
+                .sum()
+        };
+        let l0 = momentum(&c);
+        let q0: Vec<_> = top.iter().map(|&i| c.engine.motion().q[i]).collect();
+        let p0: Vec<_> = top.iter().map(|&i| c.engine.motion().pos[i]).collect();
+        let mut impulse = Vector3::zeros();
+        let mut imbalance: f64 = 0.0;
+        for step in 1..=3000 {
+            c.step();
+            let (f, m, pos) = (
+                c.engine.forces(),
+                c.engine.moments(),
+                &c.engine.motion().pos,
+            );
+            impulse -= c
+                .bottom
+                .iter()
+                .map(|&i| {
+                    let i = i as usize;
+                    (pos[i] - centre).cross(&f[i]) + m[i]
+                })
+                .sum::<Vector3<f64>>()
+                * c.engine.dt();
+            if step % 100 == 0 {
+                imbalance = imbalance.max((momentum(&c) - l0 - impulse).norm() / l0.norm());
+            }
+        }
+        let turned = c.engine.motion().w0[top[0]].x / omega.x;
+        let (pos, q) = (&c.engine.motion().pos, &c.engine.motion().q);
+        let mut stretch: f64 = 0.0;
+        for k in 1..top.len() {
+            let before = (p0[k] - p0[0]).norm();
+            let after = (pos[top[k]] - pos[top[0]]).norm();
+            stretch = stretch.max((after - before).abs() / before);
+        }
+        let rotation = |k: usize| q[top[k]] * q0[k].inverse();
+        let spread = (1..top.len())
+            .map(|k| rotation(k).angle_to(&rotation(0)))
+            .fold(0.0, f64::max);
+        (imbalance, turned, stretch, spread / rotation(0).angle())
+    }
+    let (imbalance, turned, stretch, spread) = run(true);
+    assert!(
+        turned < 0.95,
+        "the sample holds the layer back: it keeps {turned} of its spin"
+    );
+    // The books differ by about a step's impulse, as for the sliding layer, and do not drift
+    // (measured: at most 2.7e-2 of the kick over 3 000 steps, 2.8e-2 over 6 000; clamped, 311
+    // after 3 000).
+    assert!(
+        imbalance < 5e-2,
+        "turning layer: angular momentum off its balance by up to {imbalance} of the kick"
+    );
+    assert!(
+        stretch < 1e-9,
+        "the layer's grains moved apart by {stretch}"
+    );
+    assert!(spread < 1e-9, "the layer's grains turned apart by {spread}");
+    let (clamped, _, _, _) = run(false);
+    assert!(
+        clamped > 0.05,
+        "a clamped layer keeps its motion whatever the sample does: imbalance {clamped}"
+    );
 }
 
 /// `compression.frictionless_platens`: nothing outside the sample pushes it sideways, so with

@@ -52,6 +52,10 @@ fn out_of_range_values_name_the_parameter() {
             "compression.frictionless_platens",
         ),
         (
+            "[compression]\ntop_layer_tilts = true\nfrictionless_platens = true",
+            "compression.top_layer_tilts",
+        ),
+        (
             "[material]\ndensity_kg_m3 = -3000.0",
             "material.density_kg_m3",
         ),

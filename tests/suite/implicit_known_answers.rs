@@ -17,7 +17,10 @@
 //! - on a sedimented sample: every free grain in equilibrium (`K u = 0` at free DOFs) and
 //!   Clapeyron's theorem `½ uᵀ K u = ½ F δ` to round-off; between frictionless platens the
 //!   layer grains too are in sideways equilibrium, and the energy is at most the clamped
-//!   one's (fewer constraints, the same prescribed shortening).
+//!   one's (fewer constraints, the same prescribed shortening);
+//! - the inclined beam under a top layer that turns as one rigid body: pinned at its top,
+//!   `F = δ (k cos²α + k_t sin²α)` with `k_t = 3 E I / l³`, the end turned by `3 δ sin α /
+//!   (2 l)`; sliding too, the series compliance with that `k_t`.
 
 use crate::common;
 
@@ -137,6 +140,66 @@ fn inclined_beam_between_sliding_layers_reacts_with_its_series_compliance() {
     }
     let clamped = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
     assert!(clamped.reaction_n > 1.01 * delta / compliance);
+}
+
+/// The same beam whose top end belongs to a top layer that turns as one rigid body
+/// (`compression.top_layer_tilts`; here the layer is the one grain, its centre of mass the
+/// beam's end). The end is pinned: pushed down by `δ`, the beam is stretched by `δ cos α` and
+/// deflected across by `δ sin α` against the propped cantilever's `k_t = 3 E I / l³`, so
+/// `F = δ (k cos²α + k_t sin²α)`, and the end turns by `3 δ sin α / (2 l)`. If the layer
+/// slides too, the end moves on until the force is vertical: the series compliance with that
+/// `k_t`.
+#[test]
+fn inclined_beam_under_a_turning_top_layer_is_pinned_at_its_top() {
+    let (l, alpha) = (2.0 * R, 35f64.to_radians());
+    let (net, pos, roles) = chain(1, l, Vector3::new(alpha.sin(), 0.0, alpha.cos()));
+    let (h, strain) = (1.0e-3, 1.0e-6);
+    let s = net.section(0);
+    let (k, kt) = (s.axial_stiffness(), 3.0 * s.youngs * s.inertia / l.powi(3));
+    let delta = strain * h;
+    let (c, sn) = (alpha.cos(), alpha.sin());
+    let solve = |slides| {
+        let layers = Layers {
+            roles: &roles,
+            sideways: Sideways::TopBody { slides },
+            masses: None,
+        };
+        solve_layers(&net, &pos, &layers, h, 5.0e-4, strain).unwrap()
+    };
+    let pinned = solve(false);
+    assert_eq!(pinned.dofs, 3, "the layer's three rotations");
+    let force = delta * (k * c * c + kt * sn * sn);
+    assert!(
+        rel(pinned.reaction_n, force) < 1e-9,
+        "reaction {} N, the pinned beam gives {force} N",
+        pinned.reaction_n
+    );
+    // Pushed down, the leaning beam's end is carried across its axis towards −x along the
+    // beam's normal; it turns about y to follow, by 3/2 of the chord's rotation.
+    let turn = 1.5 * delta * sn / l;
+    assert!(
+        rel(pinned.rotation[1].y.abs(), turn) < 1e-9,
+        "{:?}",
+        pinned.rotation[1]
+    );
+    assert!(pinned.rotation[1].x.abs() < 1e-12 * turn && pinned.rotation[1].z.abs() < 1e-12 * turn);
+    // The centre of the layer (the grain) stays on its vertical line.
+    assert!(pinned.displacement[1].x.abs() < 1e-12 * delta);
+    let sliding = solve(true);
+    assert_eq!(sliding.dofs, 5);
+    let compliance = c * c / k + sn * sn / kt;
+    assert!(
+        rel(sliding.reaction_n, delta / compliance) < 1e-9,
+        "reaction {} N, the series compliance gives {} N",
+        sliding.reaction_n,
+        delta / compliance
+    );
+    let slide = delta / compliance * sn * c * (1.0 / kt - 1.0 / k);
+    assert!(rel(sliding.displacement[1].x, slide) < 1e-9);
+    // A pinned end is softer than a clamped one, and sliding softer again.
+    let clamped = solve_clamped(&net, &pos, &roles, h, 5.0e-4, strain).unwrap();
+    assert!(clamped.reaction_n > 1.01 * pinned.reaction_n);
+    assert!(pinned.reaction_n > 1.01 * sliding.reaction_n);
 }
 
 /// The predicted first break reads the end angle as the dynamics does: a solution whose only
@@ -455,6 +518,13 @@ fn shear_flexible_run_converges_to_the_implicit_solution() {
 #[test]
 fn frictionless_run_converges_to_the_implicit_solution() {
     explicit_matches_implicit("[compression]\nfrictionless_platens = true\n");
+}
+
+/// The same under a top layer that turns and slides as one rigid body: Euler's equations in
+/// the dynamics, equilibrium of force and moment in the implicit solution.
+#[test]
+fn turning_top_layer_run_converges_to_the_implicit_solution() {
+    explicit_matches_implicit("[compression]\ntop_layer_tilts = true\ntop_layer_slides = true\n");
 }
 
 fn explicit_matches_implicit(extra: &str) {
