@@ -595,6 +595,7 @@ impl ImplicitCheck {
 /// Solves the network of a compression set up but not yet run, its layers held as the
 /// compression holds them ([`Sideways::of`]).
 pub fn solve_compression(c: &Compression, strain: f64) -> Result<ElasticSolution, Error> {
+    check_supported(&c.config().compression)?;
     let layers = Layers {
         roles: &c.roles,
         sideways: Sideways::of(&c.config().compression),
@@ -608,6 +609,19 @@ pub fn solve_compression(c: &Compression, strain: f64) -> Result<ElasticSolution
         c.diameter_m,
         strain,
     )
+}
+
+/// Whether the check can solve the layers of `c` (a compression section): not platens with
+/// friction, whose stick and slip are not linear.
+pub fn check_supported(c: &crate::config::CompressionConfig) -> Result<(), Error> {
+    if c.platen_friction > 0.0 {
+        return Err(Error::Setup(
+            "the elastic check solves clamped or frictionless platens, not platens with \
+             friction (compression.platen_friction): run with --no-elastic-check"
+                .into(),
+        ));
+    }
+    Ok(())
 }
 
 /// A beam's axial strain and larger end angle `Θ` (by `angle`, as the breaking criterion

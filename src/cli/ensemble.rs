@@ -153,6 +153,12 @@ pub(super) fn run_jobs(
     total: usize,
     done_before: usize,
 ) -> Result<()> {
+    if !options.no_elastic_check {
+        // Before any sample starts: a setting the check cannot solve fails them all alike.
+        for job in todo {
+            crackle::implicit::check_supported(&job.config.compression)?;
+        }
+    }
     let started = Instant::now();
     let next = AtomicUsize::new(0);
     let finished = AtomicUsize::new(done_before);

@@ -105,6 +105,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out/run"));
     let config = args.common.resolve()?;
+    if !args.no_elastic_check {
+        crackle::implicit::check_supported(&config.compression)?;
+    }
     // Nothing of an earlier run is touched unless asked, and then only once this one is done.
     outdir::check_target(&out, args.force)?;
     let save = args.sinks.save.clone();

@@ -225,6 +225,8 @@ pub struct Compression {
     top_sliding_mass: Option<f64>,
     /// Whether each layer grain slides sideways on its own (`compression.frictionless_platens`).
     frictionless_platens: bool,
+    /// The platens' Coulomb friction on the sliding layer grains (`compression.platen_friction`).
+    platen_friction: f64,
     /// Whether the top layer turns as one rigid body (`compression.top_layer_tilts`).
     top_tilts: bool,
     post_peak_strain: f64,
@@ -239,6 +241,23 @@ pub struct Compression {
     pub breaks: Vec<BeamBreak>,
     /// Set when the numerics blew up.
     pub divergence: Option<Divergence>,
+}
+
+/// One symplectic Euler step of a grain of mass `m` (kg) sliding sideways on a platen with
+/// Coulomb friction `μ` under the horizontal force `f` (N), pressed on the platen with `n ≥ 0`
+/// (N): the velocity `u` (m/s) the force alone would give, `u + f Δt/m`, is held at zero if
+/// the friction impulse `μ n Δt` can stop it (the grain sticks), else reduced by that impulse
+/// along itself (the grain slides against the friction force). Returns the new velocity.
+pub fn coulomb_slide(u: [f64; 2], f: [f64; 2], n: f64, mu: f64, m: f64, dt: f64) -> (f64, f64) {
+    let trial = [u[0] + f[0] / m * dt, u[1] + f[1] / m * dt];
+    let speed = trial[0].hypot(trial[1]);
+    let stop = mu * n / m * dt;
+    if speed <= stop {
+        (0.0, 0.0)
+    } else {
+        let k = 1.0 - stop / speed;
+        (trial[0] * k, trial[1] * k)
+    }
 }
 
 impl Compression {
@@ -393,6 +412,7 @@ impl Compression {
             local_damping: (c.local_damping, c.local_damping_cutoff),
             top_sliding_mass,
             frictionless_platens: c.frictionless_platens,
+            platen_friction: c.platen_friction,
             top_tilts: c.top_layer_tilts,
             post_peak_strain: c.post_peak_strain,
             max_strain: c.max_strain,
@@ -626,17 +646,25 @@ impl Compression {
 
     /// Moves every layer grain on by one step of Newton's law for its own horizontal motion,
     /// `m du/dt = F_xy` (symplectic Euler, as [`Compression::slide_top_layer`]), the vertical
-    /// speed staying the layer's (`-v` on top, 0 at the bottom): frictionless platens.
+    /// speed staying the layer's (`-v` on top, 0 at the bottom): frictionless platens. With
+    /// `compression.platen_friction`, the step of [`coulomb_slide`] instead.
     fn slide_layer_grains(&mut self, v: f64) {
         let dt = self.engine.dt();
-        for (layer, vz) in [(&self.bottom, 0.0), (&self.top, -v)] {
+        let mu = self.platen_friction;
+        // The sample presses the bottom layer down on its platen and the top layer up on its.
+        for (layer, vz, up) in [(&self.bottom, 0.0, -1.0), (&self.top, -v, 1.0)] {
             for &i in layer {
                 let i = i as usize;
                 let f = self.engine.forces()[i];
                 let m = self.engine.bodies().mass[i];
                 let u = self.engine.velocity(i);
-                let lateral = Vector3::new(u.x + f.x / m * dt, u.y + f.y / m * dt, vz);
-                self.engine.set_prescribed_velocity(i, lateral);
+                let (ux, uy) = if mu > 0.0 {
+                    coulomb_slide([u.x, u.y], [f.x, f.y], (up * f.z).max(0.0), mu, m, dt)
+                } else {
+                    (u.x + f.x / m * dt, u.y + f.y / m * dt)
+                };
+                self.engine
+                    .set_prescribed_velocity(i, Vector3::new(ux, uy, vz));
             }
         }
     }
@@ -884,5 +912,40 @@ impl Compression {
             breaks: self.breaks.clone(),
             stop,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::coulomb_slide;
+
+    /// A block of mass `m` at rest, pushed by `f` against a friction `μ n`: it stays put while
+    /// `f ≤ μ n`; above, it gains `(f − μ n) Δt / m` a step. Moving, the friction takes
+    /// `μ n Δt / m` off its speed along its own direction until it stops (and then stays).
+    #[test]
+    fn a_block_on_a_rough_platen_sticks_and_slips_as_coulomb_says() {
+        let (m, dt, n, mu) = (2.0, 0.1, 10.0, 0.5);
+        assert_eq!(
+            coulomb_slide([0.0, 0.0], [4.9, 0.0], n, mu, m, dt),
+            (0.0, 0.0)
+        );
+        assert_eq!(
+            coulomb_slide([0.0, 0.0], [3.0, 4.0], n, mu, m, dt),
+            (0.0, 0.0)
+        );
+        let (ux, uy) = coulomb_slide([0.0, 0.0], [6.0, 8.0], n, mu, m, dt);
+        // |f| = 10 > μ n = 5: the net force is 5 N along (0.6, 0.8).
+        assert!((ux - 5.0 * 0.6 * dt / m).abs() < 1e-15 && (uy - 5.0 * 0.8 * dt / m).abs() < 1e-15);
+        // Sliding at 1 m/s along −y with no push: each step takes μ n Δt/m = 0.25 m/s off.
+        let mut u = (0.0, -1.0);
+        for expected in [-0.75, -0.5, -0.25, 0.0, 0.0] {
+            u = coulomb_slide([u.0, u.1], [0.0, 0.0], n, mu, m, dt);
+            assert!(u.0 == 0.0 && (u.1 - expected).abs() < 1e-15, "{u:?}");
+        }
+        // Not pressed on its platen, nothing holds it: Newton's law alone.
+        assert_eq!(
+            coulomb_slide([0.5, 0.0], [1.0, -2.0], 0.0, mu, m, dt),
+            (0.5 + 1.0 / m * dt, -2.0 / m * dt)
+        );
     }
 }

@@ -310,6 +310,15 @@ impl Config {
                     .into(),
             });
         }
+        if c.platen_friction > 0.0 && !c.frictionless_platens {
+            return Err(ConfigError::Invalid {
+                param: "compression.platen_friction".into(),
+                value: shown(c.platen_friction),
+                allowed: "0 unless compression.frictionless_platens is true (the friction of \
+                          the platens on which the layer grains slide)"
+                    .into(),
+            });
+        }
         if c.top_layer_tilts && c.frictionless_platens {
             return Err(ConfigError::Invalid {
                 param: "compression.top_layer_tilts".into(),

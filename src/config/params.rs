@@ -277,6 +277,11 @@ pub const PARAMS: &[Param] = &[
     ),
     p("compression.top_layer_slides", "–", Bool),
     p("compression.frictionless_platens", "–", Bool),
+    p(
+        "compression.platen_friction",
+        "–",
+        r(Closed(0.0), Closed(1.0e12)),
+    ),
     p("compression.top_layer_tilts", "–", Bool),
     p("compression.rotational_inertia_scaling", "–", Bool),
     p(

@@ -273,6 +273,15 @@ pub struct CompressionConfig {
     /// without the barrel that rigid clamps make. Not with `top_layer_slides`. Default false:
     /// both layers clamped, as in the paper (docs/model-choices.md, Question 16).
     pub frictionless_platens: bool,
+    /// Coulomb friction coefficient `μ_p` between the layer grains and their platens, when
+    /// `frictionless_platens` lets the grains slide sideways: a layer grain stays put while
+    /// the horizontal force on it can be held by `μ_p N` (`N` the vertical force with which
+    /// the sample presses it on its platen; none when the sample pulls it away) and slides
+    /// against `μ_p N` otherwise. Between the clamp (`μ_p → ∞`) and the shim (0): a platen
+    /// of finite friction, as in a laboratory press. Dimensionless, ≥ 0; default 0
+    /// (frictionless); above 0 only with `frictionless_platens` (docs/model-choices.md,
+    /// Question 18).
+    pub platen_friction: f64,
     /// Whether the top layer, still rigid with its centre of mass moving down at `v0`, also
     /// turns as one body about its centre of mass under the moment the sample exerts on it
     /// (`I dω/dt = τ − ω × Iω`, about all three axes): a platen on a spherical seat, or the
@@ -360,6 +369,7 @@ impl Default for CompressionConfig {
             local_damping_cutoff: 0.0,
             top_layer_slides: false,
             frictionless_platens: false,
+            platen_friction: 0.0,
             top_layer_tilts: false,
             rotational_inertia_scaling: false,
             grain_order: crate::sample::GrainOrder::Sedimentation,

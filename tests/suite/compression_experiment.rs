@@ -368,14 +368,17 @@ fn a_sliding_top_layer_conserves_the_lateral_momentum() {
 #[test]
 fn a_sliding_top_layer_resumes_bit_for_bit() {
     for (grain_by_grain, turns) in [(false, false), (true, false), (false, true)] {
-        resumes_bit_for_bit(grain_by_grain, turns);
+        resumes_bit_for_bit(grain_by_grain, turns, 0.0);
     }
+    // Sticking and slipping on platens with friction: the state is the grains' velocities.
+    resumes_bit_for_bit(true, false, 0.05);
 }
 
 /// The layer slides as one body (`top_layer_slides`), turning too (`top_layer_tilts`), or
 /// grain by grain (`frictionless_platens`).
-fn resumes_bit_for_bit(grain_by_grain: bool, turns: bool) {
+fn resumes_bit_for_bit(grain_by_grain: bool, turns: bool, platen_friction: f64) {
     let mut config = tiny_config(1);
+    config.compression.platen_friction = platen_friction;
     config.compression.top_layer_slides = !grain_by_grain;
     config.compression.frictionless_platens = grain_by_grain;
     config.compression.top_layer_tilts = turns;
@@ -406,10 +409,12 @@ fn resumes_bit_for_bit(grain_by_grain: bool, turns: bool) {
         b.step();
     }
     let top = a.top[0] as usize;
-    assert!(
-        a.engine.velocity(top).xy().norm() > 0.0,
-        "the layer has moved sideways"
-    );
+    let sliding = a
+        .top
+        .iter()
+        .chain(&a.bottom)
+        .filter(|&&i| a.engine.velocity(i as usize).xy().norm() > 0.0);
+    assert!(sliding.count() > 0, "the layer has moved sideways");
     if turns {
         assert!(
             a.engine.motion().w0[top].norm() > 0.0,
@@ -577,11 +582,57 @@ fn frictionless_platens_conserve_the_lateral_momentum() {
 /// strain is a larger share of the middle's than between clamps.
 #[test]
 fn frictionless_platens_let_the_layers_spread_with_the_sample() {
-    /// The radial strains of the layers, the ends and the middle.
-    fn radial_strains(frictionless: bool) -> [f64; 3] {
+    let [layers, ends, middle] = radial_strains(true, 0.0);
+    assert!(
+        middle > 0.0 && layers > 0.0 && layers < middle,
+        "frictionless: the layers' radial strain {layers:e}, the middle's {middle:e}"
+    );
+    let [clamped, clamped_ends, clamped_middle] = radial_strains(false, 0.0);
+    assert!(
+        clamped == 0.0 && clamped_middle > 0.0,
+        "clamped: the layers' radial strain {clamped:e}, the middle's {clamped_middle:e}"
+    );
+    // Measured on the tiny sample: 0.92 frictionless, 0.86 clamped.
+    assert!(
+        ends / middle > clamped_ends / clamped_middle,
+        "the barrel: the ends expand {} of the middle frictionless, {} clamped",
+        ends / middle,
+        clamped_ends / clamped_middle
+    );
+}
+
+/// Platens with Coulomb friction (`compression.platen_friction = μ_p`) hold the layers
+/// between the clamp and the shim: the layers spread less than on frictionless platens, the
+/// more so the higher `μ_p`; with a friction no force can overcome, only the grains that the
+/// sample pulls off their platen (which no friction holds) move, and the layers hardly spread.
+#[test]
+fn platens_with_friction_hold_the_layers_between_the_clamp_and_the_shim() {
+    let [frictionless, _, _] = radial_strains(true, 0.0);
+    let [low, _, _] = radial_strains(true, 0.1);
+    let [high, _, _] = radial_strains(true, 1.0);
+    let [stuck, _, _] = radial_strains(true, 1.0e12);
+    // Measured: 1.29e-4 frictionless, 1.8e-5 at μ_p = 0.1, −2.7e-10 at 1 and −5e-15 at 1e12
+    // (the layers' grains stuck but for a few that the sample pulls off their platen).
+    assert!(
+        frictionless > low && low > 0.0 && low > 1e3 * high.abs().max(stuck.abs()),
+        "the layers' radial strain: frictionless {frictionless:e}, μ_p = 0.1 {low:e}, 1 \
+         {high:e}, 1e12 {stuck:e}"
+    );
+    assert!(
+        stuck.abs() < 1e-3 * frictionless,
+        "stuck platens: the layers spread by {stuck:e} (frictionless {frictionless:e})"
+    );
+}
+
+/// The radial strains of the layers, the ends and the middle of the tiny sample compressed
+/// elastically to `ε = 0.002` (the least-squares slope of `u_r` on `r` of each set of grains):
+/// clamped, or on platens that let the layer grains slide with friction `mu`.
+fn radial_strains(sliding: bool, mu: f64) -> [f64; 3] {
+    {
         use crackle::compression::Role;
         let mut config = tiny_config(1);
-        config.compression.frictionless_platens = frictionless;
+        config.compression.frictionless_platens = sliding;
+        config.compression.platen_friction = mu;
         let mut c = prepare(tiny_packing(), &config).unwrap();
         while c.strain() < 0.002 {
             let broke = c.step();
@@ -613,23 +664,6 @@ fn frictionless_platens_let_the_layers_spread_with_the_sample() {
             slope(&|i| free(i) && (p0[i].z - mid).abs() < eighth),
         ]
     }
-    let [layers, ends, middle] = radial_strains(true);
-    assert!(
-        middle > 0.0 && layers > 0.0 && layers < middle,
-        "frictionless: the layers' radial strain {layers:e}, the middle's {middle:e}"
-    );
-    let [clamped, clamped_ends, clamped_middle] = radial_strains(false);
-    assert!(
-        clamped == 0.0 && clamped_middle > 0.0,
-        "clamped: the layers' radial strain {clamped:e}, the middle's {clamped_middle:e}"
-    );
-    // Measured on the tiny sample: 0.92 frictionless, 0.86 clamped.
-    assert!(
-        ends / middle > clamped_ends / clamped_middle,
-        "the barrel: the ends expand {} of the middle frictionless, {} clamped",
-        ends / middle,
-        clamped_ends / clamped_middle
-    );
 }
 
 /// The working memory an ended run frees (`Engine::release_working_memory`) is rebuilt by the

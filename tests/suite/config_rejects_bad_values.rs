@@ -52,6 +52,10 @@ fn out_of_range_values_name_the_parameter() {
             "compression.frictionless_platens",
         ),
         (
+            "[compression]\nplaten_friction = 0.3",
+            "compression.platen_friction",
+        ),
+        (
             "[compression]\ntop_layer_tilts = true\nfrictionless_platens = true",
             "compression.top_layer_tilts",
         ),
