@@ -252,36 +252,27 @@ fn number_dofs(net: &BeamNetwork, roles: &[Role], sideways: Sideways) -> Result<
     }
     let mut lateral = vec![None; n];
     let mut turns = vec![None; n];
+    // The bonded grains of the top layer, which share its unknowns when it moves as one body.
+    let top: Vec<usize> = (0..n)
+        .filter(|&i| roles[i] == Role::Top && bonded[i])
+        .collect();
+    fn share(top: &[usize], slot: &mut [Option<usize>], count: &mut usize, k: usize) {
+        if !top.is_empty() {
+            for &i in top {
+                slot[i] = Some(*count);
+            }
+            *count += k;
+        }
+    }
     match sideways {
         Sideways::Clamped => {}
         Sideways::TopBody { slides } => {
-            let top: Vec<usize> = (0..n)
-                .filter(|&i| roles[i] == Role::Top && bonded[i])
-                .collect();
-            if !top.is_empty() {
-                for &i in &top {
-                    turns[i] = Some(count);
-                }
-                count += 3;
-                if slides {
-                    for &i in &top {
-                        lateral[i] = Some(count);
-                    }
-                    count += 2;
-                }
+            share(&top, &mut turns, &mut count, 3);
+            if slides {
+                share(&top, &mut lateral, &mut count, 2);
             }
         }
-        Sideways::TopLayer => {
-            let top: Vec<usize> = (0..n)
-                .filter(|&i| roles[i] == Role::Top && bonded[i])
-                .collect();
-            if !top.is_empty() {
-                for &i in &top {
-                    lateral[i] = Some(count);
-                }
-                count += 2;
-            }
-        }
+        Sideways::TopLayer => share(&top, &mut lateral, &mut count, 2),
         Sideways::Grains => {
             let mut held = vec![false; n];
             for i in (0..n).filter(|&i| roles[i] != Role::Free && bonded[i]) {
