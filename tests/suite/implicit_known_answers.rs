@@ -101,6 +101,39 @@ fn inclined_beam_break_is_predicted_from_both_terms() {
     assert!((criterion - 1.0).abs() < 1e-9, "criterion {criterion}");
 }
 
+/// The leaning beam of the tests of layers that slide or turn: one beam of length `2R` at 35°
+/// to the load axis (leaning towards +x) from the bottom layer to the top one, pushed to
+/// `ε = 10⁻⁶` of a 1 mm sample; with its axial stiffness `k` and bending stiffness `E I`.
+struct Leaning {
+    net: BeamNetwork,
+    pos: Vec<Vector3<f64>>,
+    roles: Vec<Role>,
+    l: f64,
+    alpha: f64,
+    h: f64,
+    strain: f64,
+    k: f64,
+    ei: f64,
+}
+
+fn leaning() -> Leaning {
+    let (l, alpha) = (2.0 * R, 35f64.to_radians());
+    let (net, pos, roles) = chain(1, l, Vector3::new(alpha.sin(), 0.0, alpha.cos()));
+    let s = net.section(0);
+    let (k, ei) = (s.axial_stiffness(), s.youngs * s.inertia);
+    Leaning {
+        net,
+        pos,
+        roles,
+        l,
+        alpha,
+        h: 1.0e-3,
+        strain: 1.0e-6,
+        k,
+        ei,
+    }
+}
+
 /// A beam at `α` to the load axis from the bottom layer to the top one, whose top end slides
 /// sideways (on its own, or with its layer): pushed down by `δ`, the end moves sideways until
 /// the force on it is vertical. A vertical force `F` stretches the beam by `F cos α / k` and
@@ -109,11 +142,18 @@ fn inclined_beam_break_is_predicted_from_both_terms() {
 /// stiffer.
 #[test]
 fn inclined_beam_between_sliding_layers_reacts_with_its_series_compliance() {
-    let (l, alpha) = (2.0 * R, 35f64.to_radians());
-    let (net, pos, roles) = chain(1, l, Vector3::new(alpha.sin(), 0.0, alpha.cos()));
-    let (h, strain) = (1.0e-3, 1.0e-6);
-    let s = net.section(0);
-    let (k, kt) = (s.axial_stiffness(), 12.0 * s.youngs * s.inertia / l.powi(3));
+    let Leaning {
+        net,
+        pos,
+        roles,
+        l,
+        alpha,
+        h,
+        strain,
+        k,
+        ei,
+    } = leaning();
+    let kt = 12.0 * ei / l.powi(3);
     let compliance = alpha.cos().powi(2) / k + alpha.sin().powi(2) / kt;
     let delta = strain * h;
     for sideways in [Sideways::Grains, Sideways::TopLayer] {
@@ -151,11 +191,18 @@ fn inclined_beam_between_sliding_layers_reacts_with_its_series_compliance() {
 /// `k_t`.
 #[test]
 fn inclined_beam_under_a_turning_top_layer_is_pinned_at_its_top() {
-    let (l, alpha) = (2.0 * R, 35f64.to_radians());
-    let (net, pos, roles) = chain(1, l, Vector3::new(alpha.sin(), 0.0, alpha.cos()));
-    let (h, strain) = (1.0e-3, 1.0e-6);
-    let s = net.section(0);
-    let (k, kt) = (s.axial_stiffness(), 3.0 * s.youngs * s.inertia / l.powi(3));
+    let Leaning {
+        net,
+        pos,
+        roles,
+        l,
+        alpha,
+        h,
+        strain,
+        k,
+        ei,
+    } = leaning();
+    let kt = 3.0 * ei / l.powi(3);
     let delta = strain * h;
     let (c, sn) = (alpha.cos(), alpha.sin());
     let solve = |slides| {
