@@ -101,37 +101,28 @@ fn inclined_beam_break_is_predicted_from_both_terms() {
     assert!((criterion - 1.0).abs() < 1e-9, "criterion {criterion}");
 }
 
-/// The leaning beam of the tests of layers that slide or turn: one beam of length `2R` at 35°
-/// to the load axis (leaning towards +x) from the bottom layer to the top one, pushed to
-/// `ε = 10⁻⁶` of a 1 mm sample; with its axial stiffness `k` and bending stiffness `E I`.
-struct Leaning {
-    net: BeamNetwork,
-    pos: Vec<Vector3<f64>>,
-    roles: Vec<Role>,
-    l: f64,
-    alpha: f64,
-    h: f64,
-    strain: f64,
-    k: f64,
-    ei: f64,
-}
+/// The leaning beam of the tests of layers that slide or turn: one beam of length `l = 2R` at
+/// `α = 35°` to the load axis (leaning towards +x) from the bottom layer to the top one, pushed
+/// to `ε = 10⁻⁶` of a sample `h = 1` mm high; with its axial stiffness `k` and bending
+/// stiffness `E I`: `(net, positions, roles, l, α, h, ε, k, E I)`.
+type Leaning = (
+    BeamNetwork,
+    Vec<Vector3<f64>>,
+    Vec<Role>,
+    f64,
+    f64,
+    f64,
+    f64,
+    f64,
+    f64,
+);
 
 fn leaning() -> Leaning {
     let (l, alpha) = (2.0 * R, 35f64.to_radians());
     let (net, pos, roles) = chain(1, l, Vector3::new(alpha.sin(), 0.0, alpha.cos()));
     let s = net.section(0);
     let (k, ei) = (s.axial_stiffness(), s.youngs * s.inertia);
-    Leaning {
-        net,
-        pos,
-        roles,
-        l,
-        alpha,
-        h: 1.0e-3,
-        strain: 1.0e-6,
-        k,
-        ei,
-    }
+    (net, pos, roles, l, alpha, 1.0e-3, 1.0e-6, k, ei)
 }
 
 /// A beam at `α` to the load axis from the bottom layer to the top one, whose top end slides
@@ -142,17 +133,7 @@ fn leaning() -> Leaning {
 /// stiffer.
 #[test]
 fn inclined_beam_between_sliding_layers_reacts_with_its_series_compliance() {
-    let Leaning {
-        net,
-        pos,
-        roles,
-        l,
-        alpha,
-        h,
-        strain,
-        k,
-        ei,
-    } = leaning();
+    let (net, pos, roles, l, alpha, h, strain, k, ei) = leaning();
     let kt = 12.0 * ei / l.powi(3);
     let compliance = alpha.cos().powi(2) / k + alpha.sin().powi(2) / kt;
     let delta = strain * h;
@@ -191,17 +172,7 @@ fn inclined_beam_between_sliding_layers_reacts_with_its_series_compliance() {
 /// `k_t`.
 #[test]
 fn inclined_beam_under_a_turning_top_layer_is_pinned_at_its_top() {
-    let Leaning {
-        net,
-        pos,
-        roles,
-        l,
-        alpha,
-        h,
-        strain,
-        k,
-        ei,
-    } = leaning();
+    let (net, pos, roles, l, alpha, h, strain, k, ei) = leaning();
     let kt = 3.0 * ei / l.powi(3);
     let delta = strain * h;
     let (c, sn) = (alpha.cos(), alpha.sin());
