@@ -1,7 +1,8 @@
 //! Strain-controlled uniaxial compression between clamped layers (paper §III, model.md §6).
 //!
 //! The grains whose centres lie within `layer_thickness_rmax · R_max` of the bottom and of the
-//! top of the sample form two rigid layers: the bottom one is held fixed, the top one moves
+//! top of the sample (with `layer_rule = "equal_volume"`, the looser end's layer then grown
+//! inward to the other's solid volume) form two rigid layers: the bottom one is held fixed, the top one moves
 //! down at the constant speed `v0 = ε̇Δt · H0 / Δt`, so that each time step adds `ε̇Δt` to the
 //! strain `ε = ΔH/H0` (paper Eq. 9), after a linear ramp from rest over about one elastic
 //! wave transit of the sample (so that the start sends no shock through it); neither layer
@@ -44,6 +45,88 @@ pub enum Role {
     Bottom,
     /// In the moving top layer.
     Top,
+}
+
+/// How the two clamped layers are chosen (`compression.layer_rule`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LayerRule {
+    /// Each layer holds the grains whose centres lie within `layer_thickness_rmax · R_max` of
+    /// its end of the sample.
+    Thickness,
+    /// As `Thickness`, then the layer of the smaller solid volume grows inward, grain by grain
+    /// in order of centre height, until its solid volume reaches the other's: the two ends
+    /// clamp the same amount of matter although the sediment's free surface is looser than its
+    /// floor (docs/model-choices.md, Question 24). The same rule for a packing and its mirror
+    /// image.
+    EqualVolume,
+}
+
+/// The role of each grain of `packing` under `rule` with layers `thickness_rmax · R_max`
+/// thick (the module's doc).
+pub fn clamp_roles(packing: &Packing, thickness_rmax: f64, rule: LayerRule) -> Vec<Role> {
+    let (pos, radii) = (&packing.positions, &packing.radii);
+    let r_max = radii.iter().cloned().fold(0.0, f64::max);
+    let (z_lo, z_hi) = extent(packing);
+    let thickness = thickness_rmax * r_max;
+    let mut roles: Vec<Role> = pos
+        .iter()
+        .map(|p| {
+            if p.z < z_lo + thickness {
+                Role::Bottom
+            } else if p.z > z_hi - thickness {
+                Role::Top
+            } else {
+                Role::Free
+            }
+        })
+        .collect();
+    if rule == LayerRule::EqualVolume {
+        // Grains from the bottom up (ties by id, for the same bits on every machine); the
+        // top layer's order is the reverse. Volumes as `r³`: only their ratio matters.
+        let mut up: Vec<usize> = (0..pos.len()).collect();
+        up.sort_by(|&a, &b| pos[a].z.total_cmp(&pos[b].z).then(a.cmp(&b)));
+        let down: Vec<usize> = up.iter().rev().cloned().collect();
+        let volume = |order: &[usize], role: Role| -> f64 {
+            order
+                .iter()
+                .take_while(|&&i| roles[i] == role)
+                .map(|&i| radii[i].powi(3))
+                .sum()
+        };
+        let target = volume(&up, Role::Bottom).max(volume(&down, Role::Top));
+        for (order, role) in [(&up, Role::Bottom), (&down, Role::Top)] {
+            let mut v = 0.0;
+            for &i in order.iter() {
+                if v >= target || roles[i] == other(role) {
+                    break;
+                }
+                roles[i] = role;
+                v += radii[i].powi(3);
+            }
+        }
+    }
+    roles
+}
+
+/// The lowest grain bottom and the highest grain top of `packing`, m.
+fn extent(packing: &Packing) -> (f64, f64) {
+    let ends = packing.positions.iter().zip(&packing.radii);
+    let z_lo = ends
+        .clone()
+        .map(|(p, r)| p.z - r)
+        .fold(f64::INFINITY, f64::min);
+    let z_hi = ends.map(|(p, r)| p.z + r).fold(f64::NEG_INFINITY, f64::max);
+    (z_lo, z_hi)
+}
+
+/// The layer at the other end.
+fn other(role: Role) -> Role {
+    match role {
+        Role::Bottom => Role::Top,
+        Role::Top => Role::Bottom,
+        Role::Free => Role::Free,
+    }
 }
 
 /// One row of the stress–strain curve.
@@ -293,33 +376,7 @@ impl Compression {
         if c.rotational_inertia_scaling {
             crate::engine::timestep::scale_rotational_inertia(&mut bodies, &net);
         }
-        let r_max = packing.radii.iter().cloned().fold(0.0, f64::max);
-        let z_lo = packing
-            .positions
-            .iter()
-            .zip(&packing.radii)
-            .map(|(p, r)| p.z - r)
-            .fold(f64::INFINITY, f64::min);
-        let z_hi = packing
-            .positions
-            .iter()
-            .zip(&packing.radii)
-            .map(|(p, r)| p.z + r)
-            .fold(f64::NEG_INFINITY, f64::max);
-        let thickness = c.layer_thickness_rmax * r_max;
-        let roles: Vec<Role> = packing
-            .positions
-            .iter()
-            .map(|p| {
-                if p.z < z_lo + thickness {
-                    Role::Bottom
-                } else if p.z > z_hi - thickness {
-                    Role::Top
-                } else {
-                    Role::Free
-                }
-            })
-            .collect();
+        let roles = clamp_roles(packing, c.layer_thickness_rmax, c.layer_rule);
         let of = |role: Role| -> Vec<u32> {
             (0..roles.len() as u32)
                 .filter(|&i| roles[i as usize] == role)
@@ -329,7 +386,7 @@ impl Compression {
         if bottom.is_empty() || top.is_empty() || bottom.len() + top.len() == roles.len() {
             return Err(Error::Setup(format!(
                 "the clamped layers ({} bottom, {} top grains of {}) leave nothing to compress; \
-                 check compression.layer_thickness_rmax",
+                 check compression.layer_thickness_rmax and compression.layer_rule",
                 bottom.len(),
                 top.len(),
                 roles.len()
@@ -373,6 +430,7 @@ impl Compression {
         }
         let dt = engine.dt();
         engine.set_contact_damping(c.contact_damping_dt * dt);
+        let (z_lo, z_hi) = extent(packing);
         let height_m = z_hi - z_lo;
         let v0 = c.strain_per_step * height_m / dt;
         let wave_speed = (m.beam_youngs_modulus_pa / m.density_kg_m3).sqrt();
@@ -918,7 +976,7 @@ impl Compression {
 
 #[cfg(test)]
 mod tests {
-    use super::coulomb_slide;
+    use super::{LayerRule, Packing, Role, Vector3, clamp_roles, coulomb_slide, other};
 
     /// A block of mass `m` at rest, pushed by `f` against a friction `μ n`: it stays put while
     /// `f ≤ μ n`; above, it gains `(f − μ n) Δt / m` a step. Moving, the friction takes
@@ -947,6 +1005,59 @@ mod tests {
         assert_eq!(
             coulomb_slide([0.5, 0.0], [1.0, -2.0], 0.0, mu, m, dt),
             (0.5 + 1.0 / m * dt, -2.0 / m * dt)
+        );
+    }
+
+    /// A column: four grains of radius 1 on the floor, one at each height 3 … 8, one on top at
+    /// 10 (the sample from 0 to 11, `R_max = 1`, layers 2 thick).
+    fn column() -> Packing {
+        let mut positions: Vec<Vector3<f64>> = (0..4)
+            .map(|k| Vector3::new(2.0 * k as f64, 0.0, 1.0))
+            .collect();
+        positions.extend((3..=8).map(|z| Vector3::new(0.0, 0.0, z as f64)));
+        positions.push(Vector3::new(0.0, 0.0, 10.0));
+        let n = positions.len();
+        Packing {
+            positions,
+            radii: vec![1.0; n],
+            diameter_m: 8.0,
+            height_m: 11.0,
+            r_min_m: 1.0,
+        }
+    }
+
+    #[test]
+    fn the_looser_layer_grows_inward_to_the_other_solid_volume() {
+        use Role::{Bottom as B, Free as F, Top as T};
+        let p = column();
+        // Thickness 2: centres below 2 and above 9.
+        assert_eq!(
+            clamp_roles(&p, 2.0, LayerRule::Thickness),
+            [B, B, B, B, F, F, F, F, F, F, T]
+        );
+        // The bottom holds four grains: the top takes the three highest free ones.
+        assert_eq!(
+            clamp_roles(&p, 2.0, LayerRule::EqualVolume),
+            [B, B, B, B, F, F, F, T, T, T, T]
+        );
+        // Mirrored in height, the same layers mirrored.
+        let mut m = p.clone();
+        for q in &mut m.positions {
+            q.z = 11.0 - q.z;
+        }
+        let flip = |r: &Role| other(*r);
+        assert_eq!(
+            clamp_roles(&m, 2.0, LayerRule::EqualVolume),
+            clamp_roles(&p, 2.0, LayerRule::EqualVolume)
+                .iter()
+                .map(flip)
+                .collect::<Vec<_>>()
+        );
+        // A layer never takes the other's grains: thick layers leave nothing free.
+        assert!(
+            !clamp_roles(&p, 4.5, LayerRule::EqualVolume).contains(&F),
+            "{:?}",
+            clamp_roles(&p, 4.5, LayerRule::EqualVolume)
         );
     }
 }

@@ -259,6 +259,11 @@ pub const PARAMS: &[Param] = &[
             r(Open(0.0), Closed(100.0)),
         )
     },
+    p(
+        "compression.layer_rule",
+        "–",
+        Choice(&["thickness", "equal_volume"]),
+    ),
     p("compression.dt_fraction", "–", r(Open(0.0), Closed(0.5))),
     p("compression.dt_rule", "–", Choice(&["beam", "network"])),
     p(

@@ -222,6 +222,12 @@ pub struct CompressionConfig {
     /// Thickness of each clamped layer in units of `R_max`: grains whose centre lies within
     /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.
     pub layer_thickness_rmax: f64,
+    /// How the clamped layers are chosen: `thickness` (each the grains within
+    /// `layer_thickness_rmax · R_max` of its end) or `equal_volume` (then the layer of the
+    /// smaller solid volume, on a sedimented packing the top one, grown inward to the other's:
+    /// the free surface is looser than the floor). Default `thickness` (docs/model-choices.md,
+    /// Question 24).
+    pub layer_rule: crate::compression::LayerRule,
     /// Time step as a fraction of `2/ω_net`, the bound on the assembled bonded network's
     /// highest frequency (with the `beam` step rule, of `2/ω_max`, the stability limit of the
     /// stiffest beam channel over its lightest grain). Dimensionless, default 0.35: stable on
@@ -368,6 +374,7 @@ impl Default for CompressionConfig {
         CompressionConfig {
             strain_per_step: 1.35e-7,
             layer_thickness_rmax: 2.0,
+            layer_rule: crate::compression::LayerRule::Thickness,
             dt_fraction: 0.35,
             dt_rule: crate::engine::DtRule::Network,
             ramp_transits: 1.0,
