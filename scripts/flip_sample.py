@@ -11,34 +11,23 @@ Reads SAMPLE_DIR/packing.csv and packing.json (docs/outputs.md); writes the same
 OUT_DIR, packing.json with "flipped_z": true added. Refuses to write into SAMPLE_DIR or over an
 existing sample.
 """
-import csv
-import json
-import os
 import sys
+
+import sample_io
 
 
 def main():
     if len(sys.argv) != 3:
         sys.exit(__doc__)
     src, dst = sys.argv[1], sys.argv[2]
-    if os.path.abspath(src) == os.path.abspath(dst):
-        sys.exit("flip_sample: OUT_DIR must differ from SAMPLE_DIR")
-    if os.path.exists(os.path.join(dst, "packing.csv")):
-        sys.exit(f"flip_sample: {dst} already holds a sample; choose another OUT_DIR")
-    with open(os.path.join(src, "packing.json")) as f:
-        meta = json.load(f)
+    rows, meta = sample_io.read("flip_sample", src, dst)
     height = meta["height_m"]
-    with open(os.path.join(src, "packing.csv")) as f:
-        rows = list(csv.DictReader(f))
-    os.makedirs(dst, exist_ok=True)
-    with open(os.path.join(dst, "packing.csv"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["id", "x", "y", "z", "radius"])
-        for r in rows:
-            w.writerow([r["id"], r["x"], r["y"], repr(height - float(r["z"])), r["radius"]])
     meta["flipped_z"] = True
-    with open(os.path.join(dst, "packing.json"), "w") as f:
-        json.dump(meta, f, indent=2)
+    sample_io.write(
+        dst,
+        ([r["id"], r["x"], r["y"], repr(height - float(r["z"])), r["radius"]] for r in rows),
+        meta,
+    )
     print(f"{len(rows)} grains mirrored in z (H0 = {height} m) -> {dst}")
 
 

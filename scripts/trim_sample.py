@@ -12,10 +12,9 @@ OUT_DIR, packing.json with its height, its grain count and "trimmed_rmax": K (R_
 largest grain's radius; the other statistics there stay the uncut packing's). Refuses to write
 into SAMPLE_DIR or over an existing sample.
 """
-import csv
-import json
-import os
 import sys
+
+import sample_io
 
 
 def main():
@@ -28,14 +27,7 @@ def main():
         sys.exit(f"trim_sample: K must be a number of R_max, not {sys.argv[2]!r}")
     if not 0 < k < 10:
         sys.exit("trim_sample: K must lie in (0, 10) R_max")
-    if os.path.abspath(src) == os.path.abspath(dst):
-        sys.exit("trim_sample: OUT_DIR must differ from SAMPLE_DIR")
-    if os.path.exists(os.path.join(dst, "packing.csv")):
-        sys.exit(f"trim_sample: {dst} already holds a sample; choose another OUT_DIR")
-    with open(os.path.join(src, "packing.json")) as f:
-        meta = json.load(f)
-    with open(os.path.join(src, "packing.csv")) as f:
-        rows = list(csv.DictReader(f))
+    rows, meta = sample_io.read("trim_sample", src, dst)
     r_max = max(float(r["radius"]) for r in rows)
     lo, hi = k * r_max, meta["height_m"] - k * r_max
     kept = [
@@ -43,17 +35,14 @@ def main():
         for r in rows
         if float(r["z"]) - float(r["radius"]) >= lo and float(r["z"]) + float(r["radius"]) <= hi
     ]
-    os.makedirs(dst, exist_ok=True)
-    with open(os.path.join(dst, "packing.csv"), "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["id", "x", "y", "z", "radius"])
-        for i, r in enumerate(kept):
-            w.writerow([i, r["x"], r["y"], repr(float(r["z"]) - lo), r["radius"]])
     meta["height_m"] = hi - lo
     meta["particles"] = len(kept)
     meta["trimmed_rmax"] = k
-    with open(os.path.join(dst, "packing.json"), "w") as f:
-        json.dump(meta, f, indent=2)
+    sample_io.write(
+        dst,
+        ([i, r["x"], r["y"], repr(float(r["z"]) - lo), r["radius"]] for i, r in enumerate(kept)),
+        meta,
+    )
     print(f"{len(kept)} of {len(rows)} grains kept between {lo:.6g} and {hi:.6g} m -> {dst}")
 
 
