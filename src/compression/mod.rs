@@ -2,12 +2,11 @@
 //!
 //! The grains whose centres lie within `layer_thickness_rmax · R_max` of the bottom and of the
 //! top of the sample (with `layer_rule = "equal_volume"`, the looser end's layer then grown
-//! inward to the other's solid volume) form two rigid layers: the bottom one is held fixed, the top one moves
-//! down at the constant speed `v0 = ε̇Δt · H0 / Δt`, so that each time step adds `ε̇Δt` to the
-//! strain `ε = ΔH/H0` (paper Eq. 9), after a linear ramp from rest over about one elastic
-//! wave transit of the sample (so that the start sends no shock through it); neither layer
-//! rotates, the side surface is free and
-//! there is no gravity. The axial stress is `σ = F_z / (π D0²/4)` (paper Eq. 10), `F_z` the
+//! inward to the other's solid volume) form two rigid layers: the bottom one is held fixed,
+//! the top one moves down at the constant speed `v0 = ε̇Δt · H0 / Δt`, so that each time step
+//! adds `ε̇Δt` to the strain `ε = ΔH/H0` (paper Eq. 9), after a linear ramp from rest over
+//! about one elastic wave transit of the sample (so that the start sends no shock through it);
+//! neither layer rotates, the side surface is free and there is no gravity. The axial stress is `σ = F_z / (π D0²/4)` (paper Eq. 10), `F_z` the
 //! vertical force the sample exerts on the top layer (positive in compression); the damage
 //! `d(ε)` is the fraction of broken beams.
 //!
