@@ -6,9 +6,9 @@
 //! the top one moves down at the constant speed `v0 = ε̇Δt · H0 / Δt`, so that each time step
 //! adds `ε̇Δt` to the strain `ε = ΔH/H0` (paper Eq. 9), after a linear ramp from rest over
 //! about one elastic wave transit of the sample (so that the start sends no shock through it);
-//! neither layer rotates, the side surface is free and there is no gravity. The axial stress is `σ = F_z / (π D0²/4)` (paper Eq. 10), `F_z` the
-//! vertical force the sample exerts on the top layer (positive in compression); the damage
-//! `d(ε)` is the fraction of broken beams.
+//! neither layer rotates, the side surface is free and there is no gravity. The axial stress
+//! is `σ = F_z / (π D0²/4)` (paper Eq. 10), `F_z` the vertical force the sample exerts on the
+//! top layer (positive in compression); the damage `d(ε)` is the fraction of broken beams.
 //!
 //! Stop rule: once the stress has been positive and at least one beam has broken, the run
 //! ends at the first step where `σ ≤ stop_stress_fraction · σ_c` with `σ_c` the largest
