@@ -372,6 +372,17 @@ impl BreakThresholds {
         Some((stretch + bend, dominant))
     }
 
+    /// The criterion of a beam at axial strain `strain` whose ends' larger squared bending
+    /// rotation is `theta_sq`, twisted by `twist`: the end's angle by [`BendingAngle`], then
+    /// [`BreakThresholds::criterion`].
+    #[inline(always)]
+    pub fn criterion_at(&self, strain: f64, theta_sq: f64, twist: f64) -> Option<(f64, Dominant)> {
+        self.criterion(
+            strain,
+            self.bending_angle.end_angle_sq(theta_sq, twist).sqrt(),
+        )
+    }
+
     /// These thresholds with `ε_th` and `Θ_th` scaled by `strain` and `angle` (one beam's
     /// draw of the threshold disorder).
     pub fn scaled(&self, strain: f64, angle: f64) -> Self {
@@ -505,8 +516,7 @@ pub fn break_criterion(
 ) -> Option<(f64, Dominant)> {
     let strain = d.elongation / section.l0;
     let theta_sq = d.theta_a.norm_squared().max(d.theta_b.norm_squared());
-    let theta_sq = thresholds.bending_angle.end_angle_sq(theta_sq, d.twist);
-    thresholds.criterion(strain, theta_sq.sqrt())
+    thresholds.criterion_at(strain, theta_sq, d.twist)
 }
 
 /// The element's linear 12×12 stiffness matrix in the world frame, for a beam along `axis`
@@ -584,7 +594,11 @@ pub fn stiffness_matrix(section: &BeamSection, axis: &Vector3<f64>) -> SMatrix<f
 /// independent of `F`; and each end's beam axis is its grain's rotation of the bonding axis.
 /// The stiffnesses are divided out once. [`deformation_fast`] gives the same deformation as
 /// [`deformation_rotated`] to round-off (a unit test checks it).
+///
+/// `repr(C)`: eight `f64` in this order, which the engine's four-beam kernel reads as two rows
+/// of four.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(C)]
 pub struct BeamKernel {
     /// The beam axis at bonding, in both grains' body frames.
     pub axis0: Vector3<f64>,
@@ -708,8 +722,7 @@ pub fn break_criterion_fast(
     }
     let strain = d.elongation * kernel.inv_l0;
     let theta_sq = d.theta_a.norm_squared().max(d.theta_b.norm_squared());
-    let theta_sq = thresholds.bending_angle.end_angle_sq(theta_sq, d.twist);
-    thresholds.criterion(strain, theta_sq.sqrt())
+    thresholds.criterion_at(strain, theta_sq, d.twist)
 }
 
 #[cfg(test)]

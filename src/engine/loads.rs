@@ -6,6 +6,7 @@
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
+use super::lanes;
 use super::wide::wide_fn;
 use super::{Bodies, EngineParams, GRAIN_CHUNK, grains};
 use crate::bonds::beam::{
@@ -85,6 +86,9 @@ pub(super) fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64, time_s: f64) ->
 /// How many beams ahead the beam loop asks for its upper grain's state.
 const PREFETCH_AHEAD: usize = 8;
 
+/// Beams computed together by the kernel element (lanes.rs).
+const LANES: usize = 4;
+
 /// Asks the CPU to bring `x`'s cache line closer; changes nothing else.
 #[inline(always)]
 fn prefetch<T>(x: &T) {
@@ -112,6 +116,8 @@ struct BeamInputs<'a> {
     rot: &'a [Matrix3<f64>],
     vel: &'a [Vector3<f64>],
     w: &'a [Vector3<f64>],
+    /// Whether the CPU has AVX2 (the engine's `Simd`): the four-beam kernel runs only then.
+    avx2: bool,
 }
 
 wide_fn! {
@@ -134,11 +140,14 @@ wide_fn! {
             rot,
             vel,
             w,
+            avx2,
         } = *inp;
         let damped = dashpot.len() == net.len();
         let disorder = threshold_factors.len() == net.len();
         let fast = kernels.beams.len() == net.len();
         let bend = kernels.bend;
+        // Four beams at a time where the CPU has AVX2 and every beam has a kernel.
+        let quads = avx2 && fast;
         // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
         // so that the loop checks only the two grain indices of each beam.
         let n = loads.len();
@@ -161,23 +170,84 @@ wide_fn! {
         };
         let grains = pos.len();
         let (rot, vel, w) = (&rot[..grains], &vel[..grains], &w[..grains]);
-        for o in 0..n {
-            let k = first + o;
-            // The upper grain of a beam a few beams on is anywhere in the next layer up, out
-            // of the caches in a large sample: ask for it now.
-            if let Some(&ahead) = ends_b.get(o + PREFETCH_AHEAD) {
-                let j = (ahead as usize).min(grains - 1);
-                prefetch(&rot[j]);
-                prefetch(&rot[j].m33);
-                prefetch(&pos[j]);
-                prefetch(&vel[j]);
-                prefetch(&w[j]);
+        let mut o = 0;
+        while o < n {
+            // The upper grains of the beams a few beams on are anywhere in the next layer up,
+            // out of the caches in a large sample: ask for them now.
+            let step = if quads && o + LANES <= n { LANES } else { 1 };
+            for ahead in o + PREFETCH_AHEAD..o + PREFETCH_AHEAD + step {
+                if let Some(&j) = ends_b.get(ahead) {
+                    let j = (j as usize).min(grains - 1);
+                    prefetch(&rot[j]);
+                    prefetch(&rot[j].m33);
+                    prefetch(&pos[j]);
+                    prefetch(&vel[j]);
+                    prefetch(&w[j]);
+                }
             }
-            let load_out = &mut loads[o];
-            if !intact[o] {
+            #[cfg(target_arch = "x86_64")]
+            if step == LANES {
+                // Four beams at once (lanes.rs), the same bits as one at a time below.
+                let beams = o..o + LANES;
+                if intact[beams.clone()].iter().any(|&b| b) {
+                    let end = |e: &[u32], l: usize| e[o + l] as usize;
+                    let quad_in = lanes::Quad {
+                        kernels: kernels[o..].first_chunk().expect("four beams left"),
+                        ends_a: [0, 1, 2, 3].map(|l| end(ends_a, l)),
+                        ends_b: [0, 1, 2, 3].map(|l| end(ends_b, l)),
+                        pos,
+                        rot,
+                        vel,
+                        w,
+                        dashpot: if damped {
+                            dashpot[o..].first_chunk()
+                        } else {
+                            None
+                        },
+                        spin: params.beam_damping_rotation,
+                    };
+                    // SAFETY: `quads` holds only where the engine's `Simd` found AVX2.
+                    let out = unsafe { lanes::quad(&quad_in, bend) };
+                    for l in 0..LANES {
+                        let b = o + l;
+                        if !intact[b] {
+                            loads[b] = EndLoads::default();
+                            continue;
+                        }
+                        loads[b] = out.loads[l];
+                        if params.breaking {
+                            let scaled;
+                            let thresholds = if disorder {
+                                let [fs, fa] = factors[b];
+                                scaled = params.thresholds.scaled(fs, fa);
+                                &scaled
+                            } else {
+                                &params.thresholds
+                            };
+                            let theta_sq = out.theta_a_sq[l].max(out.theta_b_sq[l]);
+                            if let Some((v, dominant)) =
+                                thresholds.criterion_at(out.strain[l], theta_sq, out.twist[l])
+                                && v > 1.0
+                            {
+                                over.push((first + b, dominant));
+                            }
+                        }
+                    }
+                } else {
+                    loads[beams].fill(EndLoads::default());
+                }
+                o += LANES;
+                continue;
+            }
+            // One beam at a time: the chunk's last beams, or the general element.
+            let (b, k) = (o, first + o);
+            o += 1;
+            let load_out = &mut loads[b];
+            if !intact[b] {
                 *load_out = EndLoads::default();
                 continue;
             }
+            let o = b;
             let (i, j) = (ends_a[o] as usize, ends_b[o] as usize);
             let scaled;
             let thresholds = if disorder {
@@ -267,6 +337,7 @@ pub(super) fn beam_loads(
         rot,
         vel,
         w,
+        avx2: params.simd.avx2(),
     };
     // Fixed chunks, each a plain loop; the chunks' lists concatenated in chunk order are the
     // same for any thread count.

@@ -41,6 +41,7 @@ use crate::integrate::gear;
 
 mod bodies;
 mod grains;
+mod lanes;
 mod loads;
 mod params;
 mod state;
