@@ -383,6 +383,16 @@ impl BreakThresholds {
         )
     }
 
+    /// `(ε_th, Θ_th)` when the criterion is exactly `(max(ε, 0)/ε_th)² + |θ|/Θ_th` (the
+    /// bending term for every beam, the end's bending rotation alone, no strengthening: the
+    /// defaults), the form the engine's four-beam kernel evaluates packed; `None` otherwise.
+    pub fn plain_bending_always(&self) -> Option<(f64, f64)> {
+        (self.scope == BreakingScope::BendingAlways
+            && self.bending_angle == BendingAngle::Bending
+            && self.compression_strengthening == 0.0)
+            .then_some((self.strain, self.angle))
+    }
+
     /// These thresholds with `ε_th` and `Θ_th` scaled by `strain` and `angle` (one beam's
     /// draw of the threshold disorder).
     pub fn scaled(&self, strain: f64, angle: f64) -> Self {

@@ -268,22 +268,28 @@ pub(super) struct Quad<'a> {
     pub dashpot: Option<&'a [[f64; 2]; 4]>,
     /// Whether the dashpots act on the relative angular velocity too.
     pub spin: bool,
+    /// `(ε_th, Θ_th)` of a criterion of the plain form
+    /// ([`BreakThresholds::plain_bending_always`](crate::bonds::beam::BreakThresholds::plain_bending_always)),
+    /// evaluated packed; `None`: every lane is a candidate, for the scalar criterion.
+    pub plain: Option<(f64, f64)>,
 }
 
-/// The four beams' loads and their criterion's inputs: axial strain, both ends' squared
-/// bending rotations, and the relative twist.
+/// The four beams' criterion inputs (axial strain, both ends' squared bending rotations, the
+/// relative twist) and which lanes the scalar criterion must look at: bit `l` of `candidates`
+/// is set where lane `l`'s criterion exceeds 1 by the packed plain form, or for every lane
+/// when there is none.
 pub(super) struct QuadOut {
-    pub loads: [EndLoads; 4],
+    pub candidates: u8,
     pub strain: [f64; 4],
     pub theta_a_sq: [f64; 4],
     pub theta_b_sq: [f64; 4],
     pub twist: [f64; 4],
 }
 
-/// The loads of four beams (module docs): the same bits, lane by lane, as `deformation_fast`,
-/// `elastic_load_fast` and the dashpots of the scalar beam loop.
+/// The loads of four beams into `out` (module docs): the same bits, lane by lane, as
+/// `deformation_fast`, `elastic_load_fast` and the dashpots of the scalar beam loop.
 #[target_feature(enable = "avx2")]
-pub(super) fn quad(q: &Quad, bend: BendCoefficients) -> QuadOut {
+pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) -> QuadOut {
     // The kernels are eight f64 each (axis0, l0, 1/l0, EA/l0, EI/l0, GJ/l0): two transposes.
     const _: () = assert!(std::mem::size_of::<BeamKernel>() == 64);
     let kp = q.kernels.as_ptr().cast::<f64>();
@@ -378,19 +384,36 @@ pub(super) fn quad(q: &Quad, bend: BendCoefficients) -> QuadOut {
     let [f0, f1, f2, f3] = transpose(force_a.x.0, force_a.y.0, force_a.z.0, moment_a.x.0);
     let [g0, g1, g2, g3] = transpose(moment_a.y.0, moment_a.z.0, moment_b.x.0, moment_b.y.0);
     let (f, g, last) = ([f0, f1, f2, f3], [g0, g1, g2, g3], moment_b.z.lanes());
-    let load = |l: usize| {
+    for (l, out) in out.iter_mut().enumerate() {
         let (f, g) = (f[l].lanes(), g[l].lanes());
-        EndLoads {
+        *out = EndLoads {
             force_a: Vector3::new(f[0], f[1], f[2]),
             moment_a: Vector3::new(f[3], g[0], g[1]),
             moment_b: Vector3::new(g[2], g[3], last[l]),
+        };
+    }
+
+    // The criterion's inputs, and the plain criterion packed: `f64::max` (the other operand
+    // where one is NaN) and the scalar `v > 1`, which NaN fails.
+    let strain = elongation.mul(inv_l0);
+    let (theta_a_sq, theta_b_sq) = (theta_a.dot(theta_a), theta_b.dot(theta_b));
+    let candidates = match q.plain {
+        Some((eps, angle)) => {
+            let stretch = L(_mm256_max_pd(strain.0, _mm256_setzero_pd())).div(L::splat(eps));
+            let stretch = stretch.mul(stretch);
+            let larger = _mm256_max_pd(theta_a_sq.0, theta_b_sq.0);
+            let b_nan = _mm256_cmp_pd::<_CMP_UNORD_Q>(theta_b_sq.0, theta_b_sq.0);
+            let theta_sq = L(_mm256_blendv_pd(larger, theta_a_sq.0, b_nan));
+            let v = stretch.add(theta_sq.sqrt().div(L::splat(angle)));
+            _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(v.0, _mm256_set1_pd(1.0))) as u8
         }
+        None => 0b1111,
     };
     QuadOut {
-        loads: [load(0), load(1), load(2), load(3)],
-        strain: elongation.mul(inv_l0).lanes(),
-        theta_a_sq: theta_a.dot(theta_a).lanes(),
-        theta_b_sq: theta_b.dot(theta_b).lanes(),
+        candidates,
+        strain: strain.lanes(),
+        theta_a_sq: theta_a_sq.lanes(),
+        theta_b_sq: theta_b_sq.lanes(),
         twist: twist.lanes(),
     }
 }
@@ -426,7 +449,15 @@ mod tests {
                 ..BreakThresholds::default()
             },
         ];
+        // A criterion of the plain form whose thresholds half of the random beams exceed.
+        let plain = BreakThresholds {
+            strain: 0.01,
+            angle: 0.05,
+            ..BreakThresholds::default()
+        };
+        assert!(thresholds[1].plain_bending_always().is_none());
         let mut compared = 0;
+        let mut counts = [0; 2];
         for phi in [0.0, 1.0] {
             let bend = BendCoefficients::for_flexibility(phi);
             for round in 0..60 {
@@ -469,9 +500,11 @@ mod tests {
                     w: &w,
                     dashpot: damped.then_some(&coefficients),
                     spin: spun,
+                    plain: plain.plain_bending_always(),
                 };
+                let mut loads = [EndLoads::default(); 4];
                 // SAFETY: the CPU has AVX2 (checked above).
-                let out = unsafe { quad(&q, bend) };
+                let out = unsafe { quad(&q, bend, &mut loads) };
                 for l in 0..4 {
                     let (i, j) = (2 * l, 2 * l + 1);
                     let kernel = &kernels[l];
@@ -493,7 +526,7 @@ mod tests {
                     }
                     let scalar = EndLoads::from(load);
                     assert_eq!(
-                        bits(&out.loads[l]),
+                        bits(&loads[l]),
                         bits(&scalar),
                         "Φ {phi}, round {round}, lane {l}"
                     );
@@ -516,10 +549,23 @@ mod tests {
                             break_criterion_fast(kernel, &d, t)
                         );
                     }
+                    // The packed plain criterion marks exactly the lanes over 1.
+                    let over =
+                        break_criterion_fast(kernel, &d, &plain).is_some_and(|(v, _)| v > 1.0);
+                    assert_eq!(
+                        out.candidates >> l & 1 == 1,
+                        over,
+                        "round {round}, lane {l}"
+                    );
+                    counts[usize::from(over)] += 1;
                     compared += 1;
                 }
             }
         }
         assert_eq!(compared, 2 * 60 * 4);
+        assert!(
+            counts[0] > 50 && counts[1] > 50,
+            "lanes under and over 1: {counts:?}"
+        );
     }
 }

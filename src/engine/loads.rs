@@ -148,6 +148,11 @@ wide_fn! {
         let bend = kernels.bend;
         // Four beams at a time where the CPU has AVX2 and every beam has a kernel.
         let quads = avx2 && fast;
+        // The criterion packed with the loads where it has the plain form and one threshold.
+        let plain = params
+            .thresholds
+            .plain_bending_always()
+            .filter(|_| params.breaking && !disorder);
         // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
         // so that the loop checks only the two grain indices of each beam.
         let n = loads.len();
@@ -175,12 +180,12 @@ wide_fn! {
             // The upper grains of the beams a few beams on are anywhere in the next layer up,
             // out of the caches in a large sample: ask for them now.
             let step = if quads && o + LANES <= n { LANES } else { 1 };
-            for ahead in o + PREFETCH_AHEAD..o + PREFETCH_AHEAD + step {
-                if let Some(&j) = ends_b.get(ahead) {
-                    let j = (j as usize).min(grains - 1);
-                    prefetch(&rot[j]);
-                    prefetch(&rot[j].m33);
-                    prefetch(&pos[j]);
+            for &j in ends_b[(o + PREFETCH_AHEAD).min(n)..(o + PREFETCH_AHEAD + step).min(n)].iter() {
+                let j = (j as usize).min(grains - 1);
+                prefetch(&rot[j]);
+                prefetch(&rot[j].m33);
+                prefetch(&pos[j]);
+                if damped {
                     prefetch(&vel[j]);
                     prefetch(&w[j]);
                 }
@@ -189,6 +194,7 @@ wide_fn! {
             if step == LANES {
                 // Four beams at once (lanes.rs), the same bits as one at a time below.
                 let beams = o..o + LANES;
+                let (out, _) = loads[o..].split_first_chunk_mut().expect("four beams left");
                 if intact[beams.clone()].iter().any(|&b| b) {
                     let end = |e: &[u32], l: usize| e[o + l] as usize;
                     let quad_in = lanes::Quad {
@@ -205,17 +211,17 @@ wide_fn! {
                             None
                         },
                         spin: params.beam_damping_rotation,
+                        plain,
                     };
                     // SAFETY: `quads` holds only where the engine's `Simd` found AVX2.
-                    let out = unsafe { lanes::quad(&quad_in, bend) };
+                    let q = unsafe { lanes::quad(&quad_in, bend, out) };
                     for l in 0..LANES {
                         let b = o + l;
                         if !intact[b] {
-                            loads[b] = EndLoads::default();
+                            out[l] = EndLoads::default();
                             continue;
                         }
-                        loads[b] = out.loads[l];
-                        if params.breaking {
+                        if params.breaking && q.candidates >> l & 1 == 1 {
                             let scaled;
                             let thresholds = if disorder {
                                 let [fs, fa] = factors[b];
@@ -224,9 +230,9 @@ wide_fn! {
                             } else {
                                 &params.thresholds
                             };
-                            let theta_sq = out.theta_a_sq[l].max(out.theta_b_sq[l]);
+                            let theta_sq = q.theta_a_sq[l].max(q.theta_b_sq[l]);
                             if let Some((v, dominant)) =
-                                thresholds.criterion_at(out.strain[l], theta_sq, out.twist[l])
+                                thresholds.criterion_at(q.strain[l], theta_sq, q.twist[l])
                                 && v > 1.0
                             {
                                 over.push((first + b, dominant));
@@ -234,7 +240,7 @@ wide_fn! {
                         }
                     }
                 } else {
-                    loads[beams].fill(EndLoads::default());
+                    out.fill(EndLoads::default());
                 }
                 o += LANES;
                 continue;
@@ -373,14 +379,12 @@ wide_fn! {
             let mut f = Vector3::zeros();
             let mut m = Vector3::zeros();
             for &(k, is_a) in &incidence[offsets[i]..offsets[i + 1]] {
+                // Without a branch (which end a grain is has no pattern to predict): end b's
+                // `f − F` as `f + (−1·F)`, the same bits.
                 let load = &loads[k as usize];
-                if is_a {
-                    f += load.force_a;
-                    m += load.moment_a;
-                } else {
-                    f -= load.force_a;
-                    m += load.moment_b;
-                }
+                let sign = if is_a { 1.0 } else { -1.0 };
+                f += load.force_a * sign;
+                m += if is_a { load.moment_a } else { load.moment_b };
             }
             if let Some((cl, contact_force, contact_moment)) = contacts {
                 for &(k, first) in &cl.incidence[cl.offsets[i]..cl.offsets[i + 1]] {
