@@ -215,10 +215,10 @@ wide_fn! {
                     };
                     // SAFETY: `quads` holds only where the engine's `Simd` found AVX2.
                     let q = unsafe { lanes::quad(&quad_in, bend, out) };
-                    for l in 0..LANES {
+                    for (l, out) in out.iter_mut().enumerate() {
                         let b = o + l;
                         if !intact[b] {
-                            out[l] = EndLoads::default();
+                            *out = EndLoads::default();
                             continue;
                         }
                         if params.breaking && q.candidates >> l & 1 == 1 {
