@@ -309,17 +309,16 @@ pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) ->
     let [l0, inv_l0, k_axial, k_bend] = [ka[3], kb[0], kb[1], kb[2]];
     let k_twist = kb[3];
 
-    let ra = V::gather(q.pos, q.ends_a);
-    let rb = V::gather(q.pos, q.ends_b);
-    let rot_a = rotations(q.rot, q.ends_a);
-    let rot_b = rotations(q.rot, q.ends_b);
-
-    // The deformation (deformation_fast).
-    let chord = rb.sub(ra);
+    // The deformation (deformation_fast), ordered so that few quantities are live at once:
+    // the chord first, then each grain's matrix for its end's axis and the twist.
+    let chord = V::gather(q.pos, q.ends_b).sub(V::gather(q.pos, q.ends_a));
     let length = chord.dot(chord).sqrt();
     let axis = chord.over(length);
-    let a_x = rotate(&rot_a, axis0);
-    let b_x = rotate(&rot_b, axis0);
+    let elongation = length.sub(l0);
+    let rot_a = rotations(q.rot, q.ends_a);
+    let theta_a = axis.cross(rotate(&rot_a, axis0));
+    let rot_b = rotations(q.rot, q.ends_b);
+    let theta_b = axis.cross(rotate(&rot_b, axis0));
     // (R_a R_bᵀ)_jl = row j of R_a · row l of R_b.
     let m = |j: usize, l: usize| {
         rot_a[j][0]
@@ -333,9 +332,6 @@ pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) ->
         z: m(0, 1).sub(m(1, 0)),
     }
     .scale(L::splat(0.5));
-    let elongation = length.sub(l0);
-    let theta_a = axis.cross(a_x);
-    let theta_b = axis.cross(b_x);
     let twist = axis.dot(relative);
 
     // The element (element_load).
@@ -384,13 +380,16 @@ pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) ->
     let [f0, f1, f2, f3] = transpose(force_a.x.0, force_a.y.0, force_a.z.0, moment_a.x.0);
     let [g0, g1, g2, g3] = transpose(moment_a.y.0, moment_a.z.0, moment_b.x.0, moment_b.y.0);
     let (f, g, last) = ([f0, f1, f2, f3], [g0, g1, g2, g3], moment_b.z.lanes());
-    for (l, out) in out.iter_mut().enumerate() {
-        let (f, g) = (f[l].lanes(), g[l].lanes());
-        *out = EndLoads {
-            force_a: Vector3::new(f[0], f[1], f[2]),
-            moment_a: Vector3::new(f[3], g[0], g[1]),
-            moment_b: Vector3::new(g[2], g[3], last[l]),
-        };
+    // SAFETY: `EndLoads` is nine contiguous f64 (`repr(C)`, asserted), four of them 36:
+    // doubles 0–3 and 4–7 of beam `l` are its rows of the transposes, 8 its last moment.
+    const _: () = assert!(std::mem::size_of::<EndLoads>() == 72);
+    let op = out.as_mut_ptr().cast::<f64>();
+    for l in 0..4 {
+        unsafe {
+            _mm256_storeu_pd(op.add(9 * l), f[l].0);
+            _mm256_storeu_pd(op.add(9 * l + 4), g[l].0);
+            *op.add(9 * l + 8) = last[l];
+        }
     }
 
     // The criterion's inputs, and the plain criterion packed: `f64::max` (the other operand

@@ -38,7 +38,9 @@ pub(super) fn contact_loads<'a>(
 /// negative: the element's forces are `±(shear + axial)` and the dashpots' `±axial`, and
 /// negation is exact in floating point) and the two ends' moments. Zero for a broken beam.
 /// 72 bytes instead of the 104 of an `Option<BeamLoad>`: the step is memory-bound.
+/// `repr(C)`: nine f64 in this order, as the four-beam kernel writes them.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[repr(C)]
 pub(super) struct EndLoads {
     pub(super) force_a: Vector3<f64>,
     pub(super) moment_a: Vector3<f64>,
