@@ -253,25 +253,27 @@ fn rotate(r: &[[L; 3]; 3], v: V) -> V {
     }
 }
 
-/// Four beams of the beam loop: their kernels, their grains, the grains' state and, for
-/// damped beams, each beam's dashpot coefficients `[c_axial, c_spin]` (`w` read only when
-/// `spin`).
-pub(super) struct Quad<'a> {
-    pub kernels: &'a [BeamKernel; 4],
-    pub ends_a: [usize; 4],
-    pub ends_b: [usize; 4],
+/// What every four beams of a chunk read alike: the grains' state, whether the dashpots act
+/// on the relative angular velocity too (`w` read only then), and `(ε_th, Θ_th)` of a
+/// criterion of the plain form
+/// ([`BreakThresholds::plain_bending_always`](crate::bonds::beam::BreakThresholds::plain_bending_always)),
+/// evaluated packed (`None`: every lane is a candidate, for the scalar criterion).
+pub(super) struct Grains<'a> {
     pub pos: &'a [Vector3<f64>],
     pub rot: &'a [Matrix3<f64>],
     pub vel: &'a [Vector3<f64>],
     pub w: &'a [Vector3<f64>],
-    /// The beams' dashpots, if they are damped.
-    pub dashpot: Option<&'a [[f64; 2]; 4]>,
-    /// Whether the dashpots act on the relative angular velocity too.
     pub spin: bool,
-    /// `(ε_th, Θ_th)` of a criterion of the plain form
-    /// ([`BreakThresholds::plain_bending_always`](crate::bonds::beam::BreakThresholds::plain_bending_always)),
-    /// evaluated packed; `None`: every lane is a candidate, for the scalar criterion.
     pub plain: Option<(f64, f64)>,
+}
+
+/// Four beams: their kernels, their grains and, for damped beams, their dashpot coefficients
+/// `[c_axial, c_spin]`.
+pub(super) struct Quad<'a> {
+    pub kernels: &'a [BeamKernel; 4],
+    pub ends_a: &'a [u32; 4],
+    pub ends_b: &'a [u32; 4],
+    pub dashpot: Option<&'a [[f64; 2]; 4]>,
 }
 
 /// The four beams' criterion inputs (axial strain, both ends' squared bending rotations, the
@@ -289,7 +291,13 @@ pub(super) struct QuadOut {
 /// The loads of four beams into `out` (module docs): the same bits, lane by lane, as
 /// `deformation_fast`, `elastic_load_fast` and the dashpots of the scalar beam loop.
 #[target_feature(enable = "avx2")]
-pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) -> QuadOut {
+pub(super) fn quad(
+    state: &Grains,
+    q: Quad,
+    bend: BendCoefficients,
+    out: &mut [EndLoads; 4],
+) -> QuadOut {
+    let (ends_a, ends_b) = (q.ends_a.map(|e| e as usize), q.ends_b.map(|e| e as usize));
     // The kernels are eight f64 each (axis0, l0, 1/l0, EA/l0, EI/l0, GJ/l0): two transposes.
     const _: () = assert!(std::mem::size_of::<BeamKernel>() == 64);
     let kp = q.kernels.as_ptr().cast::<f64>();
@@ -311,13 +319,13 @@ pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) ->
 
     // The deformation (deformation_fast), ordered so that few quantities are live at once:
     // the chord first, then each grain's matrix for its end's axis and the twist.
-    let chord = V::gather(q.pos, q.ends_b).sub(V::gather(q.pos, q.ends_a));
+    let chord = V::gather(state.pos, ends_b).sub(V::gather(state.pos, ends_a));
     let length = chord.dot(chord).sqrt();
     let axis = chord.over(length);
     let elongation = length.sub(l0);
-    let rot_a = rotations(q.rot, q.ends_a);
+    let rot_a = rotations(state.rot, ends_a);
     let theta_a = axis.cross(rotate(&rot_a, axis0));
-    let rot_b = rotations(q.rot, q.ends_b);
+    let rot_b = rotations(state.rot, ends_b);
     let theta_b = axis.cross(rotate(&rot_b, axis0));
     // (R_a R_bᵀ)_jl = row j of R_a · row l of R_b.
     let m = |j: usize, l: usize| {
@@ -355,14 +363,14 @@ pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) ->
 
     // The dashpots on the elongation rate and on the relative angular velocity.
     if let Some(c) = q.dashpot {
-        let dv = V::gather(q.vel, q.ends_b).sub(V::gather(q.vel, q.ends_a));
+        let dv = V::gather(state.vel, ends_b).sub(V::gather(state.vel, ends_a));
         let c_axial = L::of(c[0][0], c[1][0], c[2][0], c[3][0]);
         let axial = axis.scale(c_axial.mul(dv.dot(axis)));
         let zero = L::splat(0.0);
-        let spin = if q.spin {
+        let spin = if state.spin {
             let c_spin = L::of(c[0][1], c[1][1], c[2][1], c[3][1]);
-            V::gather(q.w, q.ends_b)
-                .sub(V::gather(q.w, q.ends_a))
+            V::gather(state.w, ends_b)
+                .sub(V::gather(state.w, ends_a))
                 .scale(c_spin)
         } else {
             V {
@@ -396,7 +404,7 @@ pub(super) fn quad(q: &Quad, bend: BendCoefficients, out: &mut [EndLoads; 4]) ->
     // where one is NaN) and the scalar `v > 1`, which NaN fails.
     let strain = elongation.mul(inv_l0);
     let (theta_a_sq, theta_b_sq) = (theta_a.dot(theta_a), theta_b.dot(theta_b));
-    let candidates = match q.plain {
+    let candidates = match state.plain {
         Some((eps, angle)) => {
             let stretch = L(_mm256_max_pd(strain.0, _mm256_setzero_pd())).div(L::splat(eps));
             let stretch = stretch.mul(stretch);
@@ -489,21 +497,23 @@ mod tests {
                     std::array::from_fn(|_| [u(1.0).abs() * 1e-3, u(1.0).abs() * 1e-6]);
                 let kernels: [BeamKernel; 4] = kernels.try_into().expect("four beams");
                 let (damped, spun) = (round % 3 != 0, round % 3 == 1);
-                let q = Quad {
-                    kernels: &kernels,
-                    ends_a: [0, 2, 4, 6],
-                    ends_b: [1, 3, 5, 7],
+                let g = Grains {
                     pos: &pos,
                     rot: &rot,
                     vel: &vel,
                     w: &w,
-                    dashpot: damped.then_some(&coefficients),
                     spin: spun,
                     plain: plain.plain_bending_always(),
                 };
+                let q = Quad {
+                    kernels: &kernels,
+                    ends_a: &[0, 2, 4, 6],
+                    ends_b: &[1, 3, 5, 7],
+                    dashpot: damped.then_some(&coefficients),
+                };
                 let mut loads = [EndLoads::default(); 4];
                 // SAFETY: the CPU has AVX2 (checked above).
-                let out = unsafe { quad(&q, bend, &mut loads) };
+                let out = unsafe { quad(&g, q, bend, &mut loads) };
                 for l in 0..4 {
                     let (i, j) = (2 * l, 2 * l + 1);
                     let kernel = &kernels[l];

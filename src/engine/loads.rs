@@ -93,14 +93,12 @@ const LANES: usize = 4;
 
 /// Asks the CPU to bring `x`'s cache line closer; changes nothing else.
 #[inline(always)]
-fn prefetch<T>(x: &T) {
+fn prefetch<T>(x: *const T) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a prefetch is a hint: it neither reads nor writes memory as far as the program
-    // is concerned, and `x` is a valid reference anyway.
+    // is concerned, and does not fault whatever the address.
     unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-            (x as *const T).cast::<i8>(),
-        );
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(x.cast::<i8>());
     }
     #[cfg(not(target_arch = "x86_64"))]
     let _ = x;
@@ -155,6 +153,15 @@ wide_fn! {
             .thresholds
             .plain_bending_always()
             .filter(|_| params.breaking && !disorder);
+        #[cfg(target_arch = "x86_64")]
+        let quad_grains = lanes::Grains {
+            pos,
+            rot,
+            vel,
+            w,
+            spin: params.beam_damping_rotation,
+            plain,
+        };
         // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
         // so that the loop checks only the two grain indices of each beam.
         let n = loads.len();
@@ -182,14 +189,16 @@ wide_fn! {
             // The upper grains of the beams a few beams on are anywhere in the next layer up,
             // out of the caches in a large sample: ask for them now.
             let step = if quads && o + LANES <= n { LANES } else { 1 };
-            for &j in ends_b[(o + PREFETCH_AHEAD).min(n)..(o + PREFETCH_AHEAD + step).min(n)].iter() {
-                let j = (j as usize).min(grains - 1);
-                prefetch(&rot[j]);
-                prefetch(&rot[j].m33);
-                prefetch(&pos[j]);
-                if damped {
-                    prefetch(&vel[j]);
-                    prefetch(&w[j]);
+            if let Some(ahead) = ends_b.get(o + PREFETCH_AHEAD..o + PREFETCH_AHEAD + step) {
+                for &j in ahead {
+                    let j = j as usize;
+                    prefetch(rot.as_ptr().wrapping_add(j));
+                    prefetch(rot.as_ptr().wrapping_add(j).cast::<f64>().wrapping_add(8));
+                    prefetch(pos.as_ptr().wrapping_add(j));
+                    if damped {
+                        prefetch(vel.as_ptr().wrapping_add(j));
+                        prefetch(w.as_ptr().wrapping_add(j));
+                    }
                 }
             }
             #[cfg(target_arch = "x86_64")]
@@ -198,25 +207,18 @@ wide_fn! {
                 let beams = o..o + LANES;
                 let (out, _) = loads[o..].split_first_chunk_mut().expect("four beams left");
                 if intact[beams.clone()].iter().any(|&b| b) {
-                    let end = |e: &[u32], l: usize| e[o + l] as usize;
                     let quad_in = lanes::Quad {
                         kernels: kernels[o..].first_chunk().expect("four beams left"),
-                        ends_a: [0, 1, 2, 3].map(|l| end(ends_a, l)),
-                        ends_b: [0, 1, 2, 3].map(|l| end(ends_b, l)),
-                        pos,
-                        rot,
-                        vel,
-                        w,
+                        ends_a: ends_a[o..].first_chunk().expect("four beams left"),
+                        ends_b: ends_b[o..].first_chunk().expect("four beams left"),
                         dashpot: if damped {
                             dashpot[o..].first_chunk()
                         } else {
                             None
                         },
-                        spin: params.beam_damping_rotation,
-                        plain,
                     };
                     // SAFETY: `quads` holds only where the engine's `Simd` found AVX2.
-                    let q = unsafe { lanes::quad(&quad_in, bend, out) };
+                    let q = unsafe { lanes::quad(&quad_grains, quad_in, bend, out) };
                     for (l, out) in out.iter_mut().enumerate() {
                         let b = o + l;
                         if !intact[b] {

@@ -20,8 +20,11 @@
 //!
 //! The stages are methods of the engine in `step.rs`, in this order; its settings are in
 //! `params.rs`, the state a checkpoint keeps in `state.rs`. Steps 1 and 4–5 are one parallel
-//! pass over the grains each (`grains.rs`), step 2 one over the beams (`loads.rs`); every pass runs over fixed chunks, each a plain loop compiled for AVX2 where the
-//! CPU has it (`wide.rs`), with the same bits as the baseline instructions.
+//! pass over the grains each (`grains.rs`), step 2 one over the beams (`loads.rs`); every
+//! pass runs over fixed chunks, each a plain loop compiled for AVX2 where the CPU has it
+//! (`wide.rs`), with the same bits as the baseline instructions. Where it has AVX2, the beam
+//! pass computes four beams' kernel elements at once, one quantity of the four in each
+//! register (`lanes.rs`), again with the same bits.
 //!
 //! [`Integrator::Verlet`] replaces 1 and 5 by the half kicks and the drift of velocity Verlet.
 //!
