@@ -23,6 +23,17 @@ use nalgebra::{Matrix3, Vector3};
 use super::loads::EndLoads;
 use crate::bonds::beam::{BeamKernel, BendCoefficients};
 
+/// `fn $name(self, o) -> L`: the packed operation `$op` of the lanes, lane by lane.
+macro_rules! lane_op {
+    ($name:ident, $op:ident) => {
+        #[target_feature(enable = "avx2")]
+        #[inline]
+        fn $name(self, o: L) -> L {
+            L($op(self.0, o.0))
+        }
+    };
+}
+
 /// One quantity of four beams.
 #[derive(Clone, Copy)]
 struct L(__m256d);
@@ -41,29 +52,10 @@ impl L {
         L(_mm256_set_pd(d, c, b, a))
     }
 
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    fn add(self, o: L) -> L {
-        L(_mm256_add_pd(self.0, o.0))
-    }
-
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    fn sub(self, o: L) -> L {
-        L(_mm256_sub_pd(self.0, o.0))
-    }
-
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    fn mul(self, o: L) -> L {
-        L(_mm256_mul_pd(self.0, o.0))
-    }
-
-    #[target_feature(enable = "avx2")]
-    #[inline]
-    fn div(self, o: L) -> L {
-        L(_mm256_div_pd(self.0, o.0))
-    }
+    lane_op!(add, _mm256_add_pd);
+    lane_op!(sub, _mm256_sub_pd);
+    lane_op!(mul, _mm256_mul_pd);
+    lane_op!(div, _mm256_div_pd);
 
     #[target_feature(enable = "avx2")]
     #[inline]
@@ -435,6 +427,7 @@ mod tests {
         BeamFrames, BeamSection, BreakThresholds, break_criterion_fast, deformation_fast,
         elastic_load_fast,
     };
+    use crate::engine::loads::add_dashpots;
 
     fn bits(e: &EndLoads) -> [u64; 9] {
         let v = [e.force_a, e.moment_a, e.moment_b];
@@ -521,17 +514,8 @@ mod tests {
                     let d = deformation_fast(kernel, pos[i], &rot[i], pos[j], &rot[j]);
                     let mut load = elastic_load_fast(kernel, bend, &d);
                     if damped {
-                        let [c_axial, c_spin] = coefficients[l];
-                        let axial = d.axis * (c_axial * (vel[j] - vel[i]).dot(&d.axis));
-                        let spin = if spun {
-                            (w[j] - w[i]) * c_spin
-                        } else {
-                            Vector3::zeros()
-                        };
-                        load.force_a += axial;
-                        load.force_b -= axial;
-                        load.moment_a += spin;
-                        load.moment_b -= spin;
+                        let dw = spun.then(|| w[j] - w[i]);
+                        add_dashpots(&mut load, &d.axis, vel[j] - vel[i], dw, coefficients[l]);
                     }
                     let scalar = EndLoads::from(load);
                     assert_eq!(

@@ -10,8 +10,8 @@ use super::lanes;
 use super::wide::wide_fn;
 use super::{Bodies, EngineParams, GRAIN_CHUNK, grains};
 use crate::bonds::beam::{
-    BeamLoad, Dominant, Kernels, break_criterion, break_criterion_fast, deformation_fast,
-    deformation_rotated, elastic_load, elastic_load_fast,
+    BeamLoad, BreakThresholds, Dominant, Kernels, break_criterion, break_criterion_fast,
+    deformation_fast, deformation_rotated, elastic_load, elastic_load_fast,
 };
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::ContactList;
@@ -83,6 +83,38 @@ pub(super) fn dashpots(net: &BeamNetwork, b: &Bodies, zeta: f64, time_s: f64) ->
             c
         })
         .collect()
+}
+
+/// The dashpots added to a beam's elastic load: on the elongation rate (`dv = v_b − v_a`
+/// along the beam's `axis`) and, when given, on the relative angular velocity
+/// `dw = ω_b − ω_a`, with the coefficients `[c_axial, c_spin]` of [`dashpots`].
+#[inline(always)]
+pub(super) fn add_dashpots(
+    load: &mut BeamLoad,
+    axis: &Vector3<f64>,
+    dv: Vector3<f64>,
+    dw: Option<Vector3<f64>>,
+    [c_axial, c_spin]: [f64; 2],
+) {
+    let axial = axis * (c_axial * dv.dot(axis));
+    let spin = match dw {
+        Some(dw) => dw * c_spin,
+        None => Vector3::zeros(),
+    };
+    load.force_a += axial;
+    load.force_b -= axial;
+    load.moment_a += spin;
+    load.moment_b -= spin;
+}
+
+/// Beam `b`'s thresholds: the run's, scaled by the beam's draw of the threshold disorder when
+/// there is one (`factors` empty otherwise).
+#[inline(always)]
+fn thresholds_of(params: &EngineParams, factors: &[[f64; 2]], b: usize) -> BreakThresholds {
+    match factors.get(b) {
+        Some(&[fs, fa]) => params.thresholds.scaled(fs, fa),
+        None => params.thresholds,
+    }
 }
 
 /// How many beams ahead the beam loop asks for its upper grain's state.
@@ -226,14 +258,7 @@ wide_fn! {
                             continue;
                         }
                         if params.breaking && q.candidates >> l & 1 == 1 {
-                            let scaled;
-                            let thresholds = if disorder {
-                                let [fs, fa] = factors[b];
-                                scaled = params.thresholds.scaled(fs, fa);
-                                &scaled
-                            } else {
-                                &params.thresholds
-                            };
+                            let thresholds = thresholds_of(params, factors, b);
                             let theta_sq = q.theta_a_sq[l].max(q.theta_b_sq[l]);
                             if let Some((v, dominant)) =
                                 thresholds.criterion_at(q.strain[l], theta_sq, q.twist[l])
@@ -259,14 +284,7 @@ wide_fn! {
             }
             let o = b;
             let (i, j) = (ends_a[o] as usize, ends_b[o] as usize);
-            let scaled;
-            let thresholds = if disorder {
-                let [fs, fa] = factors[o];
-                scaled = params.thresholds.scaled(fs, fa);
-                &scaled
-            } else {
-                &params.thresholds
-            };
+            let thresholds = &thresholds_of(params, factors, o);
             // The kernel when every beam has one (grains bonded in their reference
             // orientation), the general element otherwise.
             let (d, mut load, criterion) = if fast {
@@ -287,18 +305,8 @@ wide_fn! {
                 (d, elastic_load(s, &d), criterion)
             };
             if damped {
-                // Dashpots on the elongation rate and on the relative angular velocity.
-                let [c_axial, c_spin] = dashpot[o];
-                let axial = d.axis * (c_axial * (vel[j] - vel[i]).dot(&d.axis));
-                let spin = if params.beam_damping_rotation {
-                    (w[j] - w[i]) * c_spin
-                } else {
-                    Vector3::zeros()
-                };
-                load.force_a += axial;
-                load.force_b -= axial;
-                load.moment_a += spin;
-                load.moment_b -= spin;
+                let dw = params.beam_damping_rotation.then(|| w[j] - w[i]);
+                add_dashpots(&mut load, &d.axis, vel[j] - vel[i], dw, dashpot[o]);
             }
             *load_out = EndLoads::from(load);
             if let Some((v, dominant)) = criterion
