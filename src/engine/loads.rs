@@ -6,6 +6,7 @@
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rayon::prelude::*;
 
+#[cfg(target_arch = "x86_64")]
 use super::lanes;
 use super::wide::wide_fn;
 use super::{Bodies, EngineParams, GRAIN_CHUNK, grains};
@@ -180,11 +181,6 @@ wide_fn! {
         let bend = kernels.bend;
         // Four beams at a time where the CPU has AVX2 and every beam has a kernel.
         let quads = avx2 && fast;
-        // The criterion packed with the loads where it has the plain form and one threshold.
-        let plain = params
-            .thresholds
-            .plain_bending_always()
-            .filter(|_| params.breaking && !disorder);
         #[cfg(target_arch = "x86_64")]
         let quad_grains = lanes::Grains {
             pos,
@@ -192,7 +188,12 @@ wide_fn! {
             vel,
             w,
             spin: params.beam_damping_rotation,
-            plain,
+            // The criterion packed with the loads where it has the plain form and one
+            // threshold.
+            plain: params
+                .thresholds
+                .plain_bending_always()
+                .filter(|_| params.breaking && !disorder),
         };
         // Every per-beam slice cut to the chunk and every per-grain one to the grain count,
         // so that the loop checks only the two grain indices of each beam.
