@@ -283,13 +283,12 @@ wide_fn! {
                 *load_out = EndLoads::default();
                 continue;
             }
-            let o = b;
-            let (i, j) = (ends_a[o] as usize, ends_b[o] as usize);
-            let thresholds = &thresholds_of(params, factors, o);
+            let (i, j) = (ends_a[b] as usize, ends_b[b] as usize);
+            let thresholds = &thresholds_of(params, factors, b);
             // The kernel when every beam has one (grains bonded in their reference
             // orientation), the general element otherwise.
             let (d, mut load, criterion) = if fast {
-                let kernel = &kernels[o];
+                let kernel = &kernels[b];
                 let d = deformation_fast(kernel, pos[i], &rot[i], pos[j], &rot[j]);
                 let criterion = params
                     .breaking
@@ -307,7 +306,7 @@ wide_fn! {
             };
             if damped {
                 let dw = params.beam_damping_rotation.then(|| w[j] - w[i]);
-                add_dashpots(&mut load, &d.axis, vel[j] - vel[i], dw, dashpot[o]);
+                add_dashpots(&mut load, &d.axis, vel[j] - vel[i], dw, dashpot[b]);
             }
             *load_out = EndLoads::from(load);
             if let Some((v, dominant)) = criterion

@@ -261,8 +261,9 @@ fn one_and_two_threads_give_identical_trajectories() {
     assert_eq!(breaks_a, breaks_b);
 }
 
-/// The hot loops' AVX2 instances do the same operations in the same order as the baseline
-/// ones, so the trajectories are the same bits. (Where the CPU lacks AVX2 both runs take the
+/// The hot loops' AVX2 instances (the beam pass four beams at a time, engine/lanes.rs) do the
+/// same operations in the same order as the baseline ones, so the trajectories are the same
+/// bits. (Where the CPU lacks AVX2 both runs take the
 /// baseline path and the test checks nothing more than determinism.)
 #[test]
 fn avx2_and_baseline_loops_give_identical_trajectories() {

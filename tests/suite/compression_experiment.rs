@@ -210,8 +210,8 @@ fn bits(r: &RunResult) -> Vec<u64> {
         .collect()
 }
 
-/// Contacts, clamped layers and breaking included: the engine's AVX2 loops and its baseline
-/// ones give the same run.
+/// Contacts, clamped layers and breaking included: the engine's AVX2 loops (the beam pass four
+/// beams at a time) and its baseline ones (one at a time) give the same run.
 #[test]
 fn avx2_and_baseline_loops_give_identical_runs() {
     let (a, _) = two_runs();
