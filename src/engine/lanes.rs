@@ -9,10 +9,12 @@
 //! quotient by the chord length component by component), with no fused multiply–add, and
 //! packed division and square root are correctly rounded as the scalar ones are; so a lane
 //! gives the scalar element's bits, and the unit test below holds the two to equality on every
-//! component. Only the loads and the criterion's inputs are computed here; the criterion
-//! itself stays the scalar [`BreakThresholds::criterion_at`](crate::bonds::beam::BreakThresholds::criterion_at),
-//! one beam at a time. The engine runs this only where [`super::Simd`] says the CPU has AVX2;
-//! elsewhere the beam loop takes one beam at a time.
+//! component. Besides the loads, the kernel hands out the criterion's inputs, and where the
+//! criterion has the defaults' plain form it evaluates it packed to mark the lanes over 1; the
+//! criterion proper (the value and the term that dominates) stays the scalar
+//! [`BreakThresholds::criterion_at`](crate::bonds::beam::BreakThresholds::criterion_at), for
+//! those lanes, or for every lane under any other criterion. The engine runs this only where
+//! [`super::Simd`] says the CPU has AVX2; elsewhere the beam loop takes one beam at a time.
 
 #![cfg(target_arch = "x86_64")]
 
