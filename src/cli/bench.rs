@@ -152,7 +152,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
             let skin = config.compression.skin_rmin * packing.r_min_m;
             let (pairs, best, median) = timed(repeat, || {
                 let mut list = crackle::contacts::ContactList::default();
-                list.rebuild(&packing.positions, &packing.radii, skin, |_, _| false);
+                list.rebuild(&packing.positions, &packing.radii, skin, |_, _| false, &[]);
                 Ok(list.pairs.len())
             })?;
             let particles = packing.len();

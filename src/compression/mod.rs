@@ -423,6 +423,7 @@ impl Compression {
                 compression_strengthening: b.compression_strengthening,
             },
             contacts: Some(contacts),
+            broken_contact: b.broken_contact,
             ..Default::default()
         };
         let beams = net.len();

@@ -12,7 +12,7 @@
 use serde::{Deserialize, Serialize};
 
 pub use crate::bonds::beam::{BendingAngle, BreakingScope};
-pub use crate::contacts::TangentialLaw;
+pub use crate::contacts::{BrokenContact, TangentialLaw};
 use crate::error::ConfigError;
 
 pub mod params;

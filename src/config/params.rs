@@ -243,6 +243,11 @@ pub const PARAMS: &[Param] = &[
         note: "0 = Euler–Bernoulli",
         ..p("bonds.shear_flexibility", "–", r(Closed(0.0), Closed(4.0)))
     },
+    p(
+        "bonds.broken_contact",
+        "–",
+        Choice(&["spheres", "rest_length"]),
+    ),
     Param {
         note: "and ≥ max_strain / 1e9 (at most 10⁹ steps)",
         ..p(

@@ -4,7 +4,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::{BendingAngle, BreakingScope, SMALL_DIAMETER_RMIN, SMALL_HEIGHT_RMIN, TangentialLaw};
+use super::{
+    BendingAngle, BreakingScope, BrokenContact, SMALL_DIAMETER_RMIN, SMALL_HEIGHT_RMIN,
+    TangentialLaw,
+};
 
 /// Grain-size distribution and container (model.md §1, paper Eq. 3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -189,6 +192,11 @@ pub struct BondsConfig {
     /// ≈ 1.02 with `ν_b = 0.2`). The time step and the beam dashpots keep the Euler–Bernoulli
     /// stiffnesses (the step a bound, the dashpots' damping ratio that of the stiffer element).
     pub shear_flexibility: f64,
+    /// What a pair whose beam broke feels when pressed together: `spheres`, the Hertz contact
+    /// of the two spheres (the paper's words, the default), or `rest_length`, a Hertz contact
+    /// from the beam's rest length where the grains never touched (`l0 > R_i + R_j`: the
+    /// cracked cement still fills the gap, see [`BrokenContact`]).
+    pub broken_contact: BrokenContact,
 }
 
 impl Default for BondsConfig {
@@ -202,6 +210,7 @@ impl Default for BondsConfig {
             compression_strengthening: 0.0,
             weibull_shape: 0.0,
             shear_flexibility: 0.0,
+            broken_contact: BrokenContact::Spheres,
         }
     }
 }

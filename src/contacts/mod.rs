@@ -10,6 +10,11 @@
 //! grains per real pair) and rebuilt when some grain has moved half a skin since the last
 //! build. A tangential Cundall–Strack spring with a Coulomb cap (`μ F_n`) acts when
 //! `friction > 0`; its accumulated displacement is kept per pair, across rebuilds.
+//!
+//! Where a beam broke between grains that did not touch (`l0 > R_i + R_j`, a Delaunay edge
+//! across a pore), [`BrokenContact`] says what the pair feels: the spheres' Hertz contact
+//! (the paper's words, the default), or a contact from the beam's rest length, `ξ = l0 − r_ij`
+//! (the cracked cement still filling the gap: it bears compression and friction, not tension).
 
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -26,6 +31,31 @@ pub enum TangentialLaw {
     /// GranDyn, the code the paper cites): no sticking, the force vanishes with the sliding
     /// speed.
     Viscous,
+}
+
+/// What a pair whose beam broke feels when pressed together (`bonds.broken_contact`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BrokenContact {
+    /// The Hertz contact of the two spheres, `ξ = R_i + R_j − r_ij` (paper §II.B: grains whose
+    /// beam has broken "interact via Hertz contacts"). Default.
+    #[default]
+    Spheres,
+    /// A Hertz contact from the beam's rest length where it exceeds the radii, `ξ = max(l0,
+    /// R_i + R_j) − r_ij`: the cracked cement between grains that never touched stays in the
+    /// gap, so that a beam broken while compressed goes on bearing its compression (and its
+    /// friction) instead of letting the pair fall through the gap.
+    RestLength,
+}
+
+impl BrokenContact {
+    /// The configuration's name of the choice.
+    pub fn name(self) -> &'static str {
+        match self {
+            BrokenContact::Spheres => "spheres",
+            BrokenContact::RestLength => "rest_length",
+        }
+    }
 }
 
 /// Parameters of the damped Hertz contacts.
@@ -198,13 +228,16 @@ impl ContactList {
         (self.offsets, self.incidence) = incidence_index(n, pairs.len(), |k| pairs[k]);
     }
 
-    /// Rebuilds the list: unbonded pairs (as told by `bonded`) closer than `R_i + R_j + skin`.
+    /// Rebuilds the list: unbonded pairs (as told by `bonded`) closer than `R_i + R_j + skin`,
+    /// and the unbonded pairs `extra` (sorted or not; those whose contact begins farther out,
+    /// [`BrokenContact::RestLength`], found by the caller).
     pub fn rebuild(
         &mut self,
         pos: &[Vector3<f64>],
         radius: &[f64],
         skin: f64,
         bonded: impl Fn(u32, u32) -> bool + Sync,
+        extra: &[(u32, u32)],
     ) {
         let n = pos.len();
         let levels = Levels::build(pos, radius, skin);
@@ -234,7 +267,13 @@ impl ContactList {
                 mine
             })
             .collect();
-        pairs.sort_unstable();
+        if !extra.is_empty() {
+            pairs.extend_from_slice(extra);
+            pairs.sort_unstable();
+            pairs.dedup();
+        } else {
+            pairs.sort_unstable();
+        }
         // Carry the tangential history of the pairs that stay (both lists are sorted).
         let mut history = vec![Vector3::zeros(); pairs.len()];
         let mut o = 0;
@@ -441,7 +480,7 @@ mod tests {
         let skin = 0.5;
         let bonded = |a: u32, b: u32| (a + b).is_multiple_of(7);
         let mut list = ContactList::default();
-        list.rebuild(&pos, &radius, skin, bonded);
+        list.rebuild(&pos, &radius, skin, bonded, &[]);
         let mut expect = Vec::new();
         for i in 0..n {
             for j in i + 1..n {

@@ -38,7 +38,8 @@ use serde::{Deserialize, Serialize};
 use crate::bonds::beam::{BreakThresholds, Dominant, Kernels, deformation, stored_energy};
 use crate::bonds::network::BeamNetwork;
 use crate::contacts::{
-    ContactList, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness, viscous_friction,
+    BrokenContact, ContactList, TangentialLaw, cundall_strack, hertz_normal, hertz_stiffness,
+    viscous_friction,
 };
 use crate::integrate::gear;
 
@@ -129,6 +130,14 @@ pub struct Engine {
     contact_force: Vec<Vector3<f64>>,
     /// Moments of each candidate pair's tangential force on its two grains.
     contact_moment: Vec<(Vector3<f64>, Vector3<f64>)>,
+    /// With [`BrokenContact::RestLength`]: the beams whose rest length exceeds their grains'
+    /// radii, `(a, b, l0, beam)`, sorted by the pair; empty otherwise.
+    gapped_beams: Vec<(u32, u32, f64, u32)>,
+    /// With [`BrokenContact::RestLength`]: the distance at which each candidate pair begins to
+    /// touch (`l0` for a gapped broken beam, `R_i + R_j` else); derived from the list, rebuilt
+    /// when `touch_stale`.
+    contact_touch: Vec<f64>,
+    touch_stale: bool,
 }
 
 /// Whether grains `a < b` are held by an intact beam (they feel no contact force): a look
@@ -168,12 +177,46 @@ impl Engine {
             return;
         };
         if stale.unwrap_or_else(|| self.contact_list.stale(pos, cp.skin)) {
+            // Broken gapped beams whose rest length is within a skin: candidates too, however
+            // far their spheres are apart (none unless the contact begins at the rest length).
+            let extra: Vec<(u32, u32)> = self
+                .gapped_beams
+                .iter()
+                .filter(|&&(a, b, l0, k)| {
+                    let reach = l0 + cp.skin;
+                    !self.net.intact[k as usize]
+                        && (pos[a as usize] - pos[b as usize]).norm_squared() < reach * reach
+                })
+                .map(|&(a, b, _, _)| (a, b))
+                .collect();
             let (net, offsets, incidence) = (&self.net, &self.offsets, &self.incidence);
-            self.contact_list
-                .rebuild(pos, &self.bodies.radius, cp.skin, |a, b| {
-                    held_by_a_beam(net, offsets, incidence, a, b)
-                });
+            self.contact_list.rebuild(
+                pos,
+                &self.bodies.radius,
+                cp.skin,
+                |a, b| held_by_a_beam(net, offsets, incidence, a, b),
+                &extra,
+            );
             self.contact_rebuilds += 1;
+            self.touch_stale = true;
+        }
+        if self.params.broken_contact == BrokenContact::RestLength
+            && (self.touch_stale || self.contact_touch.len() != self.contact_list.pairs.len())
+        {
+            let (gapped, radius) = (&self.gapped_beams, &self.bodies.radius);
+            self.contact_touch = self
+                .contact_list
+                .pairs
+                .iter()
+                .map(|&(a, b)| {
+                    let spheres = radius[a as usize] + radius[b as usize];
+                    match gapped.binary_search_by(|g| (g.0, g.1).cmp(&(a, b))) {
+                        Ok(g) => gapped[g].2.max(spheres),
+                        Err(_) => spheres,
+                    }
+                })
+                .collect();
+            self.touch_stale = false;
         }
         // Written in place into buffers kept between steps.
         let pairs = self.contact_list.pairs.len();
@@ -189,12 +232,17 @@ impl Engine {
         let inertia = &self.bodies.inertia;
         let dt = self.dt;
         let cl = &self.contact_list;
-        let contact = |&(i, j): &(u32, u32), &history: &Vector3<f64>| -> ContactResult {
+        let touch = &self.contact_touch;
+        let contact = |k: usize, &(i, j): &(u32, u32), &history: &Vector3<f64>| -> ContactResult {
             let zero = Vector3::zeros();
             let (i, j) = (i as usize, j as usize);
             let d = pos[i] - pos[j];
             let dist = d.norm();
-            let xi = radius[i] + radius[j] - dist;
+            let xi = if touch.is_empty() {
+                radius[i] + radius[j] - dist
+            } else {
+                touch[k] - dist
+            };
             if xi <= 0.0 {
                 return (zero, zero, zero, zero);
             }
@@ -242,11 +290,12 @@ impl Engine {
             .zip(moment.par_iter_mut())
             .zip(history_out.par_iter_mut())
             .zip(cl.pairs.par_iter().zip(cl.history.par_iter()))
+            .enumerate()
             // Split only a long list: a thousand contacts take less time than handing half
             // of them to another thread (before the peak there are about that many).
             .with_min_len(4096)
-            .for_each(|(((f, m), h), (pair, history))| {
-                let (fc, m_i, m_j, h_new) = contact(pair, history);
+            .for_each(|(k, (((f, m), h), (pair, history)))| {
+                let (fc, m_i, m_j, h_new) = contact(k, pair, history);
                 *f = fc;
                 *m = (m_i, m_j);
                 *h = h_new;
@@ -412,6 +461,16 @@ impl Engine {
         };
         let (offsets, incidence) =
             crate::contacts::incidence_index(n, net.len(), |k| (net.a[k], net.b[k]));
+        let mut gapped_beams = Vec::new();
+        if params.broken_contact == BrokenContact::RestLength {
+            for k in 0..net.len() {
+                let (a, b) = (net.a[k].min(net.b[k]), net.a[k].max(net.b[k]));
+                if net.l0[k] > bodies.radius[a as usize] + bodies.radius[b as usize] {
+                    gapped_beams.push((a, b, net.l0[k], k as u32));
+                }
+            }
+            gapped_beams.sort_unstable_by(|x, y| (x.0, x.1).cmp(&(y.0, y.1)));
+        }
         let mut engine = Engine {
             bodies,
             net,
@@ -436,6 +495,9 @@ impl Engine {
             contact_list: ContactList::default(),
             contact_force: Vec::new(),
             contact_moment: Vec::new(),
+            gapped_beams,
+            contact_touch: Vec::new(),
+            touch_stale: true,
         };
         engine.rebuild_working_memory();
         engine.set_dt(dt);

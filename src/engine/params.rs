@@ -3,7 +3,7 @@
 
 use super::Simd;
 use crate::bonds::beam::BreakThresholds;
-use crate::contacts::ContactParams;
+use crate::contacts::{BrokenContact, ContactParams};
 
 /// The time integrator.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -63,6 +63,9 @@ pub struct EngineParams {
     pub breaking: bool,
     /// Damped Hertz contacts between unbonded grains; `None` (the default) for none.
     pub contacts: Option<ContactParams>,
+    /// Where a pair whose beam broke begins to touch: at `R_i + R_j` (the default) or at the
+    /// beam's rest length where that is longer ([`BrokenContact`]).
+    pub broken_contact: BrokenContact,
     /// Time integrator. Default Gear.
     pub integrator: Integrator,
     /// Which instances of the hot loops run (same bits either way). Default
@@ -82,6 +85,7 @@ impl Default for EngineParams {
             thresholds: BreakThresholds::default(),
             breaking: true,
             contacts: None,
+            broken_contact: BrokenContact::Spheres,
             integrator: Integrator::Gear,
             simd: Simd::best(),
         }

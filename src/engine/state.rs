@@ -118,6 +118,7 @@ impl Engine {
         self.started = state.started;
         self.contact_rebuilds = state.contact_rebuilds;
         self.contact_list = state.contacts;
+        self.touch_stale = true;
         Ok(())
     }
 }

@@ -135,7 +135,10 @@ impl Engine {
             let pair = (self.net.a[k], self.net.b[k]);
             unbonded.push(pair);
         }
-        self.contact_list.insert_pairs(&unbonded);
+        if !unbonded.is_empty() {
+            self.contact_list.insert_pairs(&unbonded);
+            self.touch_stale = true;
+        }
         if self.params.contacts.is_some() {
             // Contacts see the same positions as the beams (breaking moves nothing).
             let positions = std::mem::take(&mut self.bodies.motion.pos);

@@ -7,6 +7,7 @@ mod common;
 mod beam_element_known_answers;
 mod blueprints_match_code;
 mod bonded_dynamics_conserves;
+mod broken_contact;
 mod cli_writes_documented_files;
 mod compare_recordings;
 mod compression_experiment;
