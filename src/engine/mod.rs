@@ -469,7 +469,7 @@ impl Engine {
                     gapped_beams.push((a, b, net.l0[k], k as u32));
                 }
             }
-            gapped_beams.sort_unstable_by(|x, y| (x.0, x.1).cmp(&(y.0, y.1)));
+            gapped_beams.sort_unstable_by_key(|g| (g.0, g.1));
         }
         let mut engine = Engine {
             bodies,
