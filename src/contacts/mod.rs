@@ -48,16 +48,6 @@ pub enum BrokenContact {
     RestLength,
 }
 
-impl BrokenContact {
-    /// The configuration's name of the choice.
-    pub fn name(self) -> &'static str {
-        match self {
-            BrokenContact::Spheres => "spheres",
-            BrokenContact::RestLength => "rest_length",
-        }
-    }
-}
-
 /// Parameters of the damped Hertz contacts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ContactParams {
