@@ -51,7 +51,7 @@ fn band_of(
     let mass: Vec<f64> = g
         .radii
         .iter()
-        .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+        .map(|&r| crackle::engine::grain_mass(density, r))
         .collect();
     Ok(damage_band(&frags, &g.positions, &mass, &g.radii))
 }
@@ -256,7 +256,7 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
         let mass: Vec<f64> = g
             .radii
             .iter()
-            .map(|r| config.material.density_kg_m3 * 4.0 / 3.0 * std::f64::consts::PI * r.powi(3))
+            .map(|&r| crackle::engine::grain_mass(config.material.density_kg_m3, r))
             .collect();
         let keys =
             crackle::experiment::BandSummary::of(band.as_ref(), &g.positions, &mass, &broken);

@@ -136,14 +136,18 @@ pub struct Bodies {
     pub fixed: Vec<bool>,
 }
 
+/// A grain's mass, kg: a sphere of radius `r` (m) and `density` (kg/m³). The one expression
+/// of it, so that `crackle analyze`, which rebuilds the masses from `grains.csv`, gets the
+/// engine's bits (the band's mass fractions in summary.json are compared bit for bit).
+pub fn grain_mass(density: f64, r: f64) -> f64 {
+    density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r
+}
+
 impl Bodies {
     /// Grains at rest at `pos` with radii `radius` and density `density` (kg/m³).
     pub fn at_rest(pos: &[V3], radius: &[f64], density: f64) -> Self {
         let n = pos.len();
-        let mass: Vec<f64> = radius
-            .iter()
-            .map(|r| density * 4.0 / 3.0 * std::f64::consts::PI * r * r * r)
-            .collect();
+        let mass: Vec<f64> = radius.iter().map(|&r| grain_mass(density, r)).collect();
         let inertia = mass
             .iter()
             .zip(radius)

@@ -53,7 +53,7 @@ mod step;
 pub mod timestep;
 mod wide;
 
-pub use bodies::{Bodies, Motion};
+pub use bodies::{Bodies, Motion, grain_mass};
 use loads::{EndLoads, beam_loads, contact_loads, dashpots, gather_chunk};
 pub use params::{DEFAULT_DT_FRACTION, DtRule, EngineParams, Integrator};
 pub use state::{EngineState, EngineStateView};

@@ -270,9 +270,13 @@ fn run_writes_the_documented_files() {
     let cfg = dir.join("run.toml");
     std::fs::write(
         &cfg,
+        // The paper's beam read literally (`P7`, docs/model-choices.md, Question 31): on this
+        // run's band the masses `crackle analyze` rebuilt from grains.csv once differed from
+        // the engine's in their last bit, which moved the band's mass fractions.
         tiny!(
             "",
             "\
+         [bonds]\nshear_flexibility = 1.0\nuniform_bending = 0.0\n\
          [compression]\nstrain_per_step = 2e-6\nmax_strain = 0.012\n"
         ),
     )
