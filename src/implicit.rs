@@ -47,6 +47,17 @@ use crate::compression::{Compression, Observer, Role, StressPoint};
 use crate::engine::BeamBreak;
 use crate::error::Error;
 
+/// The least single-curvature stiffness `ρ` the check assembles (`bonds.uniform_bending`,
+/// [`crate::bonds::beam`]). The paper's beam read literally (`ρ = 0`) has no stiffness for
+/// ends turned against each other, so a grain held by a single beam can move sideways while
+/// turning at no cost: a mechanism, which makes `K_ff` singular although the load-bearing
+/// network is determinate (the loads, from the clamped layers, do no work on it). A floor of
+/// 10⁻⁶ of the Euler–Bernoulli stiffness makes `K_ff` positive definite wherever it is for
+/// `ρ = 1` (a motion that strains no beam at `ρ > 0` is rigid) and gives the mechanism the
+/// displacement of the limit `ρ → 0`; the rest of the solution moves by ≈ 10⁻⁶ of itself, far
+/// inside the check's tolerances. For `ρ ≥ 10⁻⁶` nothing changes.
+pub const SINGLE_CURVATURE_FLOOR: f64 = 1e-6;
+
 /// The solution of the clamped network at one strain.
 #[derive(Debug, Clone)]
 pub struct ElasticSolution {
@@ -358,7 +369,9 @@ pub fn solve_layers(
     let element = |b: usize| {
         let (i, j) = (net.a[b] as usize, net.b[b] as usize);
         let axis = (positions[j] - positions[i]).normalize();
-        stiffness_matrix(&net.section(b), &axis)
+        let section = net.section(b);
+        let rho = section.uniform_bending.max(SINGLE_CURVATURE_FLOOR);
+        stiffness_matrix(&section.with_uniform_bending(rho), &axis)
     };
     // The turning top layer's centre: its grains' centre of mass (or centroid).
     let centre = {

@@ -11,6 +11,10 @@
 //!   displacement): reaction `12 E I δ / L³` and deflection `w(ξ) = −δ (3ξ² − 2ξ³)` at the
 //!   nodes, exact for cubic Euler–Bernoulli elements under nodal loads;
 //! - a cluster bonded to neither layer is reported as the cause of a singular matrix;
+//! - the paper's beam read literally (`Φ = 1`, `ρ = 0`): a chain of two beams along the axis
+//!   with a grain hanging sideways from its middle by one beam — a mechanism, free to move
+//!   sideways while turning — still solves, to the chain's `k δ / 2`, the hanging beam
+//!   unstrained; and one beam across the axis reacts with `12 E I δ / ((1 + Φ) l³)`;
 //! - one inclined beam between layers that slide sideways (frictionless platens, or a top
 //!   layer on a lateral bearing): the top end slides until the force on it is vertical, so
 //!   the beam's compliance is `cos²α/k + sin²α/(12 E I/l³)`;
@@ -739,5 +743,52 @@ fn clamped_layers_make_a_barrel_that_frictionless_platens_soften() {
     assert!(
         ends(&free) > 2.0 * ends(&clamped),
         "frictionless ends swell: {free:?} (clamped {clamped:?})"
+    );
+}
+
+/// The paper's beam has no stiffness for ends turned against each other (`ρ = 0`), so the
+/// grain hanging from the chain by one beam can move sideways while turning at no cost: `K_ff`
+/// is singular without the check's floor on `ρ` ([`crackle::implicit::SINGLE_CURVATURE_FLOOR`]),
+/// and the load-bearing chain must not feel the floor.
+#[test]
+fn the_papers_beam_solves_with_a_hanging_grain() {
+    let l = 2.0 * R;
+    let pos = vec![
+        Vector3::zeros(),
+        Vector3::new(0.0, 0.0, l),
+        Vector3::new(0.0, 0.0, 2.0 * l),
+        Vector3::new(l, 0.0, l),
+    ];
+    let radii = vec![R; 4];
+    let mut net = BeamNetwork::from_edges(&pos, &radii, &[(0, 1), (1, 2), (1, 3)], E, NU);
+    net.set_shear_flexibility(1.0);
+    net.uniform_bending = 0.0;
+    let roles = vec![Role::Bottom, Role::Free, Role::Top, Role::Free];
+    let (h, d, strain) = (1.0e-3, 5.0e-4, 1.0e-4);
+    let sol = solve_clamped(&net, &pos, &roles, h, d, strain).unwrap();
+    assert_eq!(sol.dofs, 12);
+    let k = net.section(0).axial_stiffness();
+    assert!(
+        rel(sol.reaction_n, 0.5 * k * strain * h) < 1e-9,
+        "{} against {}",
+        sol.reaction_n,
+        0.5 * k * strain * h
+    );
+    // Clapeyron: all the work goes into the chain's two springs.
+    assert!(rel(sol.energy_j, 0.5 * sol.reaction_n * strain * h) < 1e-9);
+    // The middle grain moves down by half the shortening and does not turn.
+    assert!(rel(-sol.displacement[1].z, 0.5 * strain * h) < 1e-9);
+
+    // Across the axis, a clamped–guided beam: the double-curvature mode alone.
+    let (mut net, pos, roles) = chain(1, l, Vector3::x());
+    net.set_shear_flexibility(1.0);
+    net.uniform_bending = 0.0;
+    let sol = solve_clamped(&net, &pos, &roles, h, d, 1.0e-5).unwrap();
+    let s = net.section(0);
+    let answer = 12.0 * s.youngs * s.inertia * 1.0e-5 * h / (2.0 * l.powi(3));
+    assert!(
+        rel(sol.reaction_n, answer) < 1e-12,
+        "{} against {answer}",
+        sol.reaction_n
     );
 }
