@@ -20,7 +20,8 @@
 //! the transverse end displacements vanish by construction; [`stiffness_matrix`] gives the
 //! same element linearised at the bonding configuration, for the implicit check.
 //!
-//! **Shear flexibility** (`bonds.shear_flexibility`, `Φ`, 0 by default). The paper's own beam
+//! **Shear flexibility** (`bonds.shear_flexibility`, `Φ`; 1 in a run by default, 0 for a
+//! network built from edges, [`crate::bonds::network::BeamNetwork::from_edges`]). The paper's own beam
 //! (its Eq. 6) gives the shear force `Q = 3 E_b I (Θ_i + Θ_j)/l²`, half the `6EI/l²` of the
 //! Euler–Bernoulli element above. The consistent element with that shear force is the
 //! Timoshenko beam with `Φ = 12 EI/(κ G S l²) = 1`, whose bending block in the co-rotated
@@ -30,7 +31,8 @@
 //! coefficient below is exactly the Euler–Bernoulli one (same bits): `m_a = −(EI/l0)(c₁θ_a +
 //! c₂θ_b)`, `c₁ = (4+Φ)/(1+Φ)`, `c₂ = (2−Φ)/(1+Φ)`.
 //!
-//! **Single-curvature stiffness** (`bonds.uniform_bending`, `ρ`, 1 by default). The bending
+//! **Single-curvature stiffness** (`bonds.uniform_bending`, `ρ`; 0 in a run by default, 1 for
+//! a network built from edges). The bending
 //! block has two modes: ends turned alike (`θ_a = θ_b`, double curvature, the mode that
 //! carries the shear force, stiffness `c₁ + c₂ = 6/(1+Φ)`) and ends turned against each other
 //! (`θ_a = −θ_b`, single curvature, a pure moment, `c₁ − c₂ = 2` for both elements above).
@@ -786,7 +788,7 @@ mod tests {
 
     #[test]
     fn euler_bernoulli_coefficients_are_exact() {
-        // Φ = 0 must give the Euler–Bernoulli element to the bit (the default's results).
+        // Φ = 0 must give the Euler–Bernoulli element to the bit (the earlier defaults' bits).
         let eb = BendCoefficients::for_flexibility(0.0);
         assert_eq!((eb.near, eb.far), (4.0, 2.0));
         // The paper's Eq. 6: shear 3EI(θ_a+θ_b)/l², i.e. c₁ + c₂ = 3.

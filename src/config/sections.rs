@@ -183,21 +183,24 @@ pub struct BondsConfig {
     /// 0 (the default) gives every beam the same thresholds: the paper has only structural
     /// disorder. Dimensionless, 0 or [0.5, 100].
     pub weibull_shape: f64,
-    /// Shear-flexibility parameter `Φ` of the beam element, dimensionless, [0, 4]. 0 (the
-    /// default) is the Euler–Bernoulli element of model.md §3 (transverse stiffness
-    /// `12EI/l³`); `Φ > 0` the Timoshenko element, whose transverse stiffness is
-    /// `12EI/((1+Φ)l³)`. 1 gives the paper's own shear force (its Eq. 6, `Q = 3E_bI(Θ_i +
+    /// Shear-flexibility parameter `Φ` of the beam element, dimensionless, [0, 4]. 0 is the
+    /// Euler–Bernoulli element of model.md §3 (transverse stiffness `12EI/l³`); `Φ > 0` the
+    /// Timoshenko element, whose transverse stiffness is `12EI/((1+Φ)l³)`. 1 (the default,
+    /// with `uniform_bending = 0` the paper's Eqs. 6–7 read literally, docs/model-choices.md,
+    /// Questions 31 and 33) gives the paper's own shear force (its Eq. 6, `Q = 3E_bI(Θ_i +
     /// Θ_j)/l²`, half the Euler–Bernoulli `6EI/l²`), and is the Timoshenko value of a
     /// beam of the paper's cross-section between touching equal grains (`Φ = 12EI/(κGSl²)`
-    /// ≈ 1.02 with `ν_b = 0.2`). The time step and the beam dashpots keep the Euler–Bernoulli
-    /// stiffnesses (the step a bound, the dashpots' damping ratio that of the stiffer element).
+    /// ≈ 1.02 with `ν_b = 0.2`). The beam dashpots and the `beam` step rule keep the
+    /// Euler–Bernoulli stiffnesses (the dashpots' damping ratio that of the stiffer element);
+    /// the `network` rule bounds the network of the element in use, so the paper's beam takes
+    /// a step 1.38–1.60 times longer on `paper` (docs/model-choices.md, Question 33).
     pub shear_flexibility: f64,
     /// Stiffness `ρ` of the beam's single-curvature mode (ends turned against each other, a
     /// pure moment) relative to the Euler–Bernoulli element's `2EI/l`, dimensionless, [0, 4].
-    /// 1 (the default) is the element of model.md §3; 0 reads the paper's Eqs. 6–7 literally,
+    /// 1 is the element of model.md §3; 0 (the default) reads the paper's Eqs. 6–7 literally,
     /// where the shear force and both moments depend on `Θ_i + Θ_j` alone (with
     /// `shear_flexibility = 1`, its shear force too). The shear force does not depend on it;
-    /// the time step keeps the Euler–Bernoulli bound ([`crate::bonds::beam`]).
+    /// the step as for `shear_flexibility` ([`crate::bonds::beam`]).
     pub uniform_bending: f64,
     /// What a pair whose beam broke feels when pressed together: `spheres`, the Hertz contact
     /// of the two spheres (the paper's words, the default), or `rest_length`, a Hertz contact
@@ -216,8 +219,8 @@ impl Default for BondsConfig {
             bending_threshold_deg: 2.0,
             compression_strengthening: 0.0,
             weibull_shape: 0.0,
-            shear_flexibility: 0.0,
-            uniform_bending: 1.0,
+            shear_flexibility: 1.0,
+            uniform_bending: 0.0,
             broken_contact: BrokenContact::Spheres,
         }
     }
@@ -227,14 +230,15 @@ impl Default for BondsConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CompressionConfig {
-    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `1.35e-7`: at the default
-    /// step (≈ 3× the beam rule's 0.1 on `paper`, see `dt_fraction`) the strain per second of
-    /// `4.5e-8` at that shorter step, a quarter of the paper's `1.8e-7` there. The paper's
+    /// Strain added per time step, `ε̇ Δt`, dimensionless. Default `6.75e-8`: with the paper's
+    /// beam at the default step (5.9–7.1 ns on `paper`), 9.6–11.5 /s, 2.45–2.85 times slower
+    /// per wave crossing of `D0/2` than the Euler–Bernoulli defaults before 2026-12-24 at twice
+    /// this value (docs/model-choices.md, Question 33). The paper's
     /// value per step is a rate in wave transits only with the paper's time step, which it
     /// does not give (its `t_c = 25 Δt` ≈ the crossing of `D0/2` says that step is longer than
-    /// crackle's, i.e. its loading slower in transits); at `1.8e-7` on the shorter step the
-    /// `paper` sample fails in ≈ 400 bursts instead of ≈ 1 800 (docs/model-choices.md,
-    /// Questions 2 and 9).
+    /// crackle's, i.e. its loading slower in transits); with the paper's beam, twice this
+    /// value gives ≈ 1 200 bursts and ξ of all events ≈ 1.7 on `paper` instead of ≈ 2 000 and
+    /// ≈ 2.0 (docs/model-choices.md, Questions 2, 9, 31 and 33).
     pub strain_per_step: f64,
     /// Thickness of each clamped layer in units of `R_max`: grains whose centre lies within
     /// it of the bottom (top) of the sample form the rigid bottom (top) layer. Default 2.
@@ -396,7 +400,7 @@ pub struct CompressionConfig {
 impl Default for CompressionConfig {
     fn default() -> Self {
         CompressionConfig {
-            strain_per_step: 1.35e-7,
+            strain_per_step: 6.75e-8,
             layer_thickness_rmax: 2.0,
             layer_rule: crate::compression::LayerRule::Thickness,
             dt_fraction: 0.35,

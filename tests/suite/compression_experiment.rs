@@ -439,7 +439,7 @@ fn resumes_bit_for_bit(grain_by_grain: bool, turns: bool, platen_friction: f64) 
 #[test]
 fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
     use nalgebra::Vector3;
-    fn run(turns: bool) -> (f64, f64, f64, f64) {
+    fn run(turns: bool) -> (f64, f64, f64, f64, f64) {
         let mut config = tiny_config(1);
         config.compression.top_layer_tilts = turns;
         config.compression.strain_per_step = 0.0;
@@ -479,6 +479,8 @@ fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
         let p0: Vec<_> = top.iter().map(|&i| c.engine.motion().pos[i]).collect();
         let mut impulse = Vector3::zeros();
         let mut imbalance: f64 = 0.0;
+        // The largest impulse of one step, the books' resolution.
+        let mut one_step: f64 = 0.0;
         for step in 1..=3000 {
             c.step();
             let (f, m, pos) = (
@@ -486,7 +488,7 @@ fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
                 c.engine.moments(),
                 &c.engine.motion().pos,
             );
-            impulse -= c
+            let this_step = c
                 .bottom
                 .iter()
                 .map(|&i| {
@@ -495,6 +497,8 @@ fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
                 })
                 .sum::<Vector3<f64>>()
                 * c.engine.dt();
+            impulse -= this_step;
+            one_step = one_step.max(this_step.norm() / l0.norm());
             if step % 100 == 0 {
                 imbalance = imbalance.max((momentum(&c) - l0 - impulse).norm() / l0.norm());
             }
@@ -511,29 +515,39 @@ fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
         let spread = (1..top.len())
             .map(|k| rotation(k).angle_to(&rotation(0)))
             .fold(0.0, f64::max);
-        (imbalance, turned, stretch, spread / rotation(0).angle())
+        (
+            imbalance,
+            one_step,
+            turned,
+            stretch,
+            spread / rotation(0).angle(),
+        )
     }
-    let (imbalance, turned, stretch, spread) = run(true);
+    let (imbalance, one_step, turned, stretch, spread) = run(true);
     assert!(
         turned < 0.95,
         "the sample holds the layer back: it keeps {turned} of its spin"
     );
-    // The books differ by about a step's impulse, as for the sliding layer, and do not drift
-    // (measured: at most 2.7e-2 of the kick over 3 000 steps, 2.8e-2 over 6 000; clamped, 311
-    // after 3 000).
+    // The books differ by less than the largest impulse of one step, as for the sliding
+    // layer, and do not drift (measured 2026-12-24, the paper's beam: at most 0.055 of the
+    // kick over 3 000 steps and over 6 000, the largest step's impulse 0.113; the
+    // Euler–Bernoulli element 0.034 and 0.082; clamped, 311 after 3 000 and 1 237 after 6 000,
+    // its largest step 0.24).
     assert!(
-        imbalance < 5e-2,
-        "turning layer: angular momentum off its balance by up to {imbalance} of the kick"
+        imbalance < one_step,
+        "turning layer: angular momentum off its balance by up to {imbalance} of the kick, \
+         more than one step's impulse ({one_step})"
     );
     assert!(
         stretch < 1e-9,
         "the layer's grains moved apart by {stretch}"
     );
     assert!(spread < 1e-9, "the layer's grains turned apart by {spread}");
-    let (clamped, _, _, _) = run(false);
+    let (clamped, clamped_step, _, _, _) = run(false);
     assert!(
-        clamped > 0.05,
-        "a clamped layer keeps its motion whatever the sample does: imbalance {clamped}"
+        clamped > 10.0 * clamped_step,
+        "a clamped layer keeps its motion whatever the sample does: imbalance {clamped}, one \
+         step's impulse {clamped_step}"
     );
 }
 

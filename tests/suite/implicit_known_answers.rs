@@ -31,7 +31,9 @@ use crate::common;
 use crackle::bonds::beam::{BreakThresholds, stiffness_matrix};
 use crackle::bonds::network::BeamNetwork;
 use crackle::compression::Role;
-use crackle::implicit::{Layers, Sideways, predicted_first_break, solve_clamped, solve_layers};
+use crackle::implicit::{
+    Layers, SINGLE_CURVATURE_FLOOR, Sideways, predicted_first_break, solve_clamped, solve_layers,
+};
 use nalgebra::{SVector, Vector3};
 
 const E: f64 = 6.0e10;
@@ -461,7 +463,9 @@ fn network_in_equilibrium(
     // Residual force and torque on every grain: Σ over its beams of K_e u_e.
     let mut residual = vec![SVector::<f64, 6>::zeros(); n];
     let mut scale_f = 0.0f64;
-    // Beam b's (i, j, K_e, u_e) for grain displacements `disp` and rotations `rot`.
+    // Beam b's (i, j, K_e, u_e) for grain displacements `disp` and rotations `rot`, with the
+    // single-curvature stiffness the check assembles (at least its floor: the paper's beam,
+    // `ρ = 0`, leaves a grain hanging by one beam free to move while turning).
     let element =
         |b: usize, disp: &dyn Fn(usize) -> Vector3<f64>, rot: &dyn Fn(usize) -> Vector3<f64>| {
             let (i, j) = (net.a[b] as usize, net.b[b] as usize);
@@ -471,7 +475,10 @@ fn network_in_equilibrium(
             u.fixed_rows_mut::<3>(3).copy_from(&rot(i));
             u.fixed_rows_mut::<3>(6).copy_from(&disp(j));
             u.fixed_rows_mut::<3>(9).copy_from(&rot(j));
-            (i, j, stiffness_matrix(&net.section(b), &axis), u)
+            let section = net.section(b);
+            let rho = section.uniform_bending.max(SINGLE_CURVATURE_FLOOR);
+            let floored = section.with_uniform_bending(rho);
+            (i, j, stiffness_matrix(&floored, &axis), u)
         };
     for b in 0..net.len() {
         let (i, j, ke, u) = element(b, &|g| sol.displacement[g], &|g| sol.rotation[g]);

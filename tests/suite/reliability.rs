@@ -15,8 +15,8 @@ use rand::{RngExt, SeedableRng};
 
 use crate::common::{self, crackle};
 
-/// ≈ 1 000 grains to a strain of 0.015 at 11× the paper's rate (≈ 7 700 steps, a few
-/// seconds), a checkpoint every 500 steps.
+/// ≈ 1 000 grains to at most a strain of 0.015 at 11× the paper's rate (the stress drops at
+/// ≈ 0.0105, ≈ 5 300 steps, a few seconds), a checkpoint every 500 steps.
 const TINY: &str = tiny!(
     "",
     "\
@@ -233,10 +233,14 @@ fn absurd_time_step_ends_in_the_diagnostic() {
     let cfg = config_file(
         &dir,
         // Half the single oscillator's limit of the stiffest beam alone: a grain held by many
-        // beams outruns it (docs/performance.md, "A step rule for the whole network").
+        // beams outruns it (docs/performance.md, "A step rule for the whole network"). The
+        // Euler–Bernoulli element, whose channels the beam rule bounds: the paper's beam
+        // (`shear_flexibility = 1`, `uniform_bending = 0`) is softer than that bound, and
+        // stays stable at the largest fraction allowed.
         &TINY.replace(
             "checkpoint_every = 500",
-            "dt_fraction = 0.5\ndt_rule = \"beam\"",
+            "dt_fraction = 0.5\ndt_rule = \"beam\"\n[bonds]\nshear_flexibility = 0.0\n\
+             uniform_bending = 1.0",
         ),
     );
     // Into a directory that holds a good run, replacing it: the failed run leaves it as it
@@ -855,16 +859,19 @@ fn the_elastic_check_of_a_resumed_run_is_that_of_the_whole_curve() {
     );
 }
 
-/// `largest_fragment_bridge_beams`: a run stopped before its failure (the tiny run ends at
-/// ε = 0.015, just before the drop) still holds its two clamped layers together by many
-/// intact beams; `crackle analyze`, which rebuilds the network from grains.csv and breaks.csv,
-/// finds the same count as the run did from its live network.
+/// `largest_fragment_bridge_beams`: a run stopped before its failure (the tiny run to
+/// ε = 0.009, at its peak: it fails at ≈ 0.0105) still holds its two clamped layers together by
+/// many intact beams; `crackle analyze`, which rebuilds the network from grains.csv and
+/// breaks.csv, finds the same count as the run did from its live network.
 #[test]
 fn analyze_finds_the_bridge_the_run_found() {
-    let (cfg, _) = reference();
     let dir = common::temp_dir("reliability-bridge");
+    let cfg = config_file(
+        &dir,
+        &TINY.replace("max_strain = 0.015", "max_strain = 0.009"),
+    );
     let out = dir.join("run");
-    assert!(run_command(cfg, &out).status().unwrap().success());
+    assert!(run_command(&cfg, &out).status().unwrap().success());
     let read = || -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
     };
