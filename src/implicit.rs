@@ -58,6 +58,14 @@ use crate::error::Error;
 /// inside the check's tolerances. For `ρ ≥ 10⁻⁶` nothing changes.
 pub const SINGLE_CURVATURE_FLOOR: f64 = 1e-6;
 
+/// The section of beam `b` as the check assembles it: the network's, its single-curvature
+/// stiffness raised to [`SINGLE_CURVATURE_FLOOR`].
+pub fn assembled_section(net: &BeamNetwork, b: usize) -> crate::bonds::beam::BeamSection {
+    let section = net.section(b);
+    let rho = section.uniform_bending.max(SINGLE_CURVATURE_FLOOR);
+    section.with_uniform_bending(rho)
+}
+
 /// The solution of the clamped network at one strain.
 #[derive(Debug, Clone)]
 pub struct ElasticSolution {
@@ -369,9 +377,7 @@ pub fn solve_layers(
     let element = |b: usize| {
         let (i, j) = (net.a[b] as usize, net.b[b] as usize);
         let axis = (positions[j] - positions[i]).normalize();
-        let section = net.section(b);
-        let rho = section.uniform_bending.max(SINGLE_CURVATURE_FLOOR);
-        stiffness_matrix(&section.with_uniform_bending(rho), &axis)
+        stiffness_matrix(&assembled_section(net, b), &axis)
     };
     // The turning top layer's centre: its grains' centre of mass (or centroid).
     let centre = {

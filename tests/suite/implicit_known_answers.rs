@@ -32,7 +32,7 @@ use crackle::bonds::beam::{BreakThresholds, stiffness_matrix};
 use crackle::bonds::network::BeamNetwork;
 use crackle::compression::Role;
 use crackle::implicit::{
-    Layers, SINGLE_CURVATURE_FLOOR, Sideways, predicted_first_break, solve_clamped, solve_layers,
+    Layers, Sideways, assembled_section, predicted_first_break, solve_clamped, solve_layers,
 };
 use nalgebra::{SVector, Vector3};
 
@@ -475,10 +475,7 @@ fn network_in_equilibrium(
             u.fixed_rows_mut::<3>(3).copy_from(&rot(i));
             u.fixed_rows_mut::<3>(6).copy_from(&disp(j));
             u.fixed_rows_mut::<3>(9).copy_from(&rot(j));
-            let section = net.section(b);
-            let rho = section.uniform_bending.max(SINGLE_CURVATURE_FLOOR);
-            let floored = section.with_uniform_bending(rho);
-            (i, j, stiffness_matrix(&floored, &axis), u)
+            (i, j, stiffness_matrix(&assembled_section(net, b), &axis), u)
         };
     for b in 0..net.len() {
         let (i, j, ke, u) = element(b, &|g| sol.displacement[g], &|g| sol.rotation[g]);
@@ -783,8 +780,22 @@ fn the_papers_beam_solves_with_a_hanging_grain() {
     );
     // Clapeyron: all the work goes into the chain's two springs.
     assert!(rel(sol.energy_j, 0.5 * sol.reaction_n * strain * h) < 1e-9);
-    // The middle grain moves down by half the shortening and does not turn.
-    assert!(rel(-sol.displacement[1].z, 0.5 * strain * h) < 1e-9);
+    // The middle grain moves down by half the shortening and does not turn; the hanging grain
+    // follows it rigidly, its beam unstrained.
+    let delta = strain * h;
+    assert!(rel(-sol.displacement[1].z, 0.5 * delta) < 1e-9);
+    assert!(
+        sol.rotation[1].norm() * l < 1e-9 * delta,
+        "{:?}",
+        sol.rotation[1]
+    );
+    assert!(
+        (sol.displacement[3] - sol.displacement[1]).norm() < 1e-9 * delta
+            && sol.rotation[3].norm() * l < 1e-9 * delta,
+        "hanging grain: {:?}, {:?}",
+        sol.displacement[3],
+        sol.rotation[3]
+    );
 
     // Across the axis, a clamped–guided beam: the double-curvature mode alone.
     let (mut net, pos, roles) = chain(1, l, Vector3::x());
