@@ -432,14 +432,14 @@ fn resumes_bit_for_bit(grain_by_grain: bool, turns: bool, platen_friction: f64) 
 /// everything above the bottom layer (`Σ m (r − C) × v + I ω`, the layer's grains included)
 /// changes only by the moment the bottom layer exerts (the force that holds the layer's
 /// centre in place acts at `C`; the bottom's is the reaction to the sample's forces and
-/// moments on it), to within a step's impulse, as the sliding layer's momentum above; a
+/// moments on it), to second order in the step (the trapezoidal impulse); a
 /// clamped layer, whose motion is
 /// held whatever the sample does, breaks that balance by far more. And the layer stays rigid:
 /// its grains keep their distances, and all turn by the same rotation.
 #[test]
 fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
     use nalgebra::Vector3;
-    fn run(turns: bool) -> (f64, f64, f64, f64, f64) {
+    fn run(turns: bool) -> (f64, f64, f64, f64) {
         let mut config = tiny_config(1);
         config.compression.top_layer_tilts = turns;
         config.compression.strain_per_step = 0.0;
@@ -477,28 +477,31 @@ fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
         let l0 = momentum(&c);
         let q0: Vec<_> = top.iter().map(|&i| c.engine.motion().q[i]).collect();
         let p0: Vec<_> = top.iter().map(|&i| c.engine.motion().pos[i]).collect();
-        let mut impulse = Vector3::zeros();
-        let mut imbalance: f64 = 0.0;
-        // The largest impulse of one step, the books' resolution.
-        let mut one_step: f64 = 0.0;
-        for step in 1..=3000 {
-            c.step();
+        // The moment the bottom layer exerts on the rest, about `C`.
+        let bottom_moment = |c: &crackle::compression::Compression| -> Vector3<f64> {
             let (f, m, pos) = (
                 c.engine.forces(),
                 c.engine.moments(),
                 &c.engine.motion().pos,
             );
-            let this_step = c
-                .bottom
+            -c.bottom
                 .iter()
                 .map(|&i| {
                     let i = i as usize;
                     (pos[i] - centre).cross(&f[i]) + m[i]
                 })
                 .sum::<Vector3<f64>>()
-                * c.engine.dt();
-            impulse -= this_step;
-            one_step = one_step.max(this_step.norm() / l0.norm());
+        };
+        let mut impulse = Vector3::zeros();
+        let mut imbalance: f64 = 0.0;
+        let mut before = bottom_moment(&c);
+        for step in 1..=3000 {
+            c.step();
+            // The trapezoidal rule over the step: the books then agree to second order in
+            // the step, not to one step's impulse.
+            let after = bottom_moment(&c);
+            impulse += 0.5 * (before + after) * c.engine.dt();
+            before = after;
             if step % 100 == 0 {
                 imbalance = imbalance.max((momentum(&c) - l0 - impulse).norm() / l0.norm());
             }
@@ -515,39 +518,30 @@ fn a_turning_top_layer_keeps_the_angular_momentum_balance_and_stays_rigid() {
         let spread = (1..top.len())
             .map(|k| rotation(k).angle_to(&rotation(0)))
             .fold(0.0, f64::max);
-        (
-            imbalance,
-            one_step,
-            turned,
-            stretch,
-            spread / rotation(0).angle(),
-        )
+        (imbalance, turned, stretch, spread / rotation(0).angle())
     }
-    let (imbalance, one_step, turned, stretch, spread) = run(true);
+    let (imbalance, turned, stretch, spread) = run(true);
     assert!(
         turned < 0.95,
         "the sample holds the layer back: it keeps {turned} of its spin"
     );
-    // The books differ by less than the largest impulse of one step, as for the sliding
-    // layer, and do not drift (measured 2026-12-24, the paper's beam: at most 0.055 of the
-    // kick over 3 000 steps and over 6 000, the largest step's impulse 0.113; the
-    // Euler–Bernoulli element 0.034 and 0.082; clamped, 311 after 3 000 and 1 237 after 6 000,
-    // its largest step 0.24).
+    // The books agree and do not drift (measured 2026-12-24 with the trapezoidal impulse: at
+    // most 8.7e-3 of the kick over 3 000 steps and over 6 000 with the paper's beam, 4.6e-3
+    // with the Euler–Bernoulli element; with one moment a step, as before, 5.5e-2 and 3.4e-2,
+    // a step's impulse; clamped, 353 after 3 000 and 1 414 after 6 000).
     assert!(
-        imbalance < one_step,
-        "turning layer: angular momentum off its balance by up to {imbalance} of the kick, \
-         more than one step's impulse ({one_step})"
+        imbalance < 2e-2,
+        "turning layer: angular momentum off its balance by up to {imbalance} of the kick"
     );
     assert!(
         stretch < 1e-9,
         "the layer's grains moved apart by {stretch}"
     );
     assert!(spread < 1e-9, "the layer's grains turned apart by {spread}");
-    let (clamped, clamped_step, _, _, _) = run(false);
+    let (clamped, _, _, _) = run(false);
     assert!(
-        clamped > 10.0 * clamped_step,
-        "a clamped layer keeps its motion whatever the sample does: imbalance {clamped}, one \
-         step's impulse {clamped_step}"
+        clamped > 0.05,
+        "a clamped layer keeps its motion whatever the sample does: imbalance {clamped}"
     );
 }
 
