@@ -406,7 +406,7 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
     let nu = Spread::of(samples.iter().map(|s| s.scalars.nu_energy));
     t.value(
         "nu_energy",
-        "ν_E (E ∝ Δ^ν_E), mean over samples",
+        "ν_E (⟨E⟩ ∝ Δ^ν_E), mean over samples",
         "1.15",
         Some((1.0, 1.3)),
         Estimate {

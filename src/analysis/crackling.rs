@@ -11,8 +11,9 @@
 //!   the pooled fit's `λ` and `c` (200 events cannot pin a cutoff), with its standard error,
 //!   `b = ξ − 1`, the mean strain, ⟨Δ⟩, ⟨t_w⟩, `⟨Δr⟩/D0 = √⟨|r_{i+1} − r_i|²⟩ / D0` of
 //!   consecutive bursts and `D2` ([`super::spatial`]).
-//! - `E ∝ Δ^{ν_E}` and `T ∝ Δ^{ν_T}`: least squares (faer) on the means of `ln E` (`ln T`) in
-//!   logarithmic bins of Δ (bursts with `T = 0`, a single step, are left out of ν_T).
+//! - `⟨E⟩ ∝ Δ^{ν_E}` and `⟨T⟩ ∝ Δ^{ν_T}` (the paper's average energy and duration against the
+//!   size): least squares (faer) on the logarithms of the arithmetic means of `E` (`T`) in
+//!   logarithmic bins of Δ (the bin of single breaks, `T = 0`, is left out of ν_T).
 //! - The moving average of Δ over 50 bursts.
 //! - Fragment masses: `p(m) ∝ m^{−τ} exp(−(m/m*)^μ)` fitted (continuous) on the intermediate
 //!   range — all fragments but the two residues and the powder (fragments of at most
@@ -213,22 +214,28 @@ pub fn window_stats(
     }
 }
 
-/// `y ∝ x^ν` by least squares on the means of `ln y` in bins of `ln x` (4 per e-fold... of
-/// width 0.25 in ln x), each bin weighted by its count.
+/// `⟨y⟩ ∝ x^ν`, the paper's "power law dependence of the average energy and duration on the
+/// burst size": in bins of width 0.25 in `ln x`, the logarithm of each bin's arithmetic mean of
+/// `y` against the logarithm of its mean `x`, by least squares with each bin weighted by its
+/// count. The mean is arithmetic, not that of `ln y`: the energy of a burst of Δ beams is a sum
+/// of Δ beam energies of wide spread, whose geometric mean rises faster than Δ (the spread of
+/// `ln E` narrows as Δ grows) even where `⟨E⟩ = Δ⟨e⟩`, so the mean of `ln y` reads ν > 1 where
+/// the average grows as Δ¹. Bins whose mean `y` is not positive (single-step bursts have
+/// `T = 0`) are left out.
 fn binned_exponent(pairs: &[(f64, f64)]) -> (f64, f64) {
     let pts: Vec<(f64, f64)> = pairs
         .iter()
-        .filter(|(x, y)| *x > 0.0 && *y > 0.0 && x.is_finite() && y.is_finite())
-        .map(|(x, y)| (x.ln(), y.ln()))
+        .filter(|(x, y)| *x > 0.0 && *y >= 0.0 && x.is_finite() && y.is_finite())
+        .copied()
         .collect();
     if pts.len() < 3 {
         return (f64::NAN, f64::NAN);
     }
-    let lo = pts.iter().map(|p| p.0).fold(f64::INFINITY, f64::min);
+    let lo = pts.iter().map(|p| p.0.ln()).fold(f64::INFINITY, f64::min);
     let width = 0.25;
     let mut bins: std::collections::BTreeMap<i64, (f64, f64, f64)> = Default::default();
     for (x, y) in pts {
-        let k = ((x - lo) / width).floor() as i64;
+        let k = ((x.ln() - lo) / width).floor() as i64;
         let e = bins.entry(k).or_insert((0.0, 0.0, 0.0));
         e.0 += x;
         e.1 += y;
@@ -236,9 +243,11 @@ fn binned_exponent(pairs: &[(f64, f64)]) -> (f64, f64) {
     }
     let (mut xs, mut ys, mut ws) = (Vec::new(), Vec::new(), Vec::new());
     for (sx, sy, n) in bins.values() {
-        xs.push(sx / n);
-        ys.push(sy / n);
-        ws.push(*n);
+        if *sy > 0.0 {
+            xs.push((sx / n).ln());
+            ys.push((sy / n).ln());
+            ws.push(*n);
+        }
     }
     fit_line(&xs, &ys, Some(&ws)).map_or((f64::NAN, f64::NAN), |f| (f.slope, f.slope_se))
 }

@@ -114,3 +114,39 @@ fn a_known_catalogue_gives_its_exponents() {
         assert!((w.mean_waiting_time_s - 1e-8).abs() < 1e-20);
     }
 }
+
+/// A burst's energy is the sum of its beams' energies. Beam energies of wide spread (log-normal,
+/// σ = 1 in `ln e`, about the spread of one-beam bursts in a `paper` run), summed over each
+/// burst's Δ beams, give an average energy of exactly `Δ⟨e⟩`: ν_E = 1. The mean of `ln E`
+/// would read ≈ 1.19 on this catalogue (its spread narrows as Δ grows); the paper's average
+/// energy must read 1.
+#[test]
+fn energies_summed_over_the_beams_of_a_burst_give_nu_one() {
+    let mut rng = Pcg64::seed_from_u64(5);
+    let beam = Normal::<f64>::new(0.0, 1.0).unwrap();
+    let bursts: Vec<BurstRecord> = catalogue(4000)
+        .into_iter()
+        .map(|b| BurstRecord {
+            energy_j: 1e-9
+                * (0..b.size)
+                    .map(|_| beam.sample(&mut rng).exp())
+                    .sum::<f64>(),
+            ..b
+        })
+        .collect();
+    let params = StatsParams {
+        window: 200,
+        strain_bin: 0.0005,
+        moving_average: 50,
+        beams: 100_000,
+        diameter_m: D0,
+        powder_grains: 4,
+    };
+    let s = crackling_stats(&bursts, &[], &params);
+    assert!(
+        (s.nu_energy - 1.0).abs() < 0.05,
+        "ν_E = {} ± {}",
+        s.nu_energy,
+        s.nu_energy_se
+    );
+}
