@@ -118,8 +118,8 @@ fn a_known_catalogue_gives_its_exponents() {
 /// A burst's energy is the sum of its beams' energies. Beam energies of wide spread (log-normal,
 /// σ = 1 in `ln e`, about the spread of one-beam bursts in a `paper` run), summed over each
 /// burst's Δ beams, give an average energy of exactly `Δ⟨e⟩`: ν_E = 1. The mean of `ln E`
-/// would read ≈ 1.19 on this catalogue (its spread narrows as Δ grows); the paper's average
-/// energy must read 1.
+/// reads 1.18–1.19 on catalogues drawn like this one (its spread narrows as Δ grows); the
+/// paper's average energy must read 1.
 #[test]
 fn energies_summed_over_the_beams_of_a_burst_give_nu_one() {
     let mut rng = Pcg64::seed_from_u64(5);
