@@ -46,17 +46,22 @@ fn catalogue(n: usize) -> Vec<BurstRecord> {
         .collect()
 }
 
-#[test]
-fn a_known_catalogue_gives_its_exponents() {
-    let bursts = catalogue(4000);
-    let params = StatsParams {
+/// The statistics' parameters of both tests: the paper's windows and strain bins.
+fn params() -> StatsParams {
+    StatsParams {
         window: 200,
         strain_bin: 0.0005,
         moving_average: 50,
         beams: 100_000,
         diameter_m: D0,
         powder_grains: 4,
-    };
+    }
+}
+
+#[test]
+fn a_known_catalogue_gives_its_exponents() {
+    let bursts = catalogue(4000);
+    let params = params();
     let s = crackling_stats(&bursts, &[], &params);
     let pure = s.all_pure.unwrap();
     assert!(
@@ -134,14 +139,7 @@ fn energies_summed_over_the_beams_of_a_burst_give_nu_one() {
             ..b
         })
         .collect();
-    let params = StatsParams {
-        window: 200,
-        strain_bin: 0.0005,
-        moving_average: 50,
-        beams: 100_000,
-        diameter_m: D0,
-        powder_grains: 4,
-    };
+    let params = params();
     let s = crackling_stats(&bursts, &[], &params);
     assert!(
         (s.nu_energy - 1.0).abs() < 0.05,
