@@ -66,12 +66,40 @@ pub fn wide() -> &'static (Packing, PackingStats, Config) {
     })
 }
 
-/// A fresh, empty temporary directory for one test.
+/// A fresh, empty temporary directory for one test. The directories of this run stay for a
+/// look after a failure; those of earlier runs, whose process has ended, are removed the first
+/// time a run asks for one (each run writes tens of megabytes).
 pub fn temp_dir(name: &str) -> PathBuf {
+    static SWEPT: std::sync::Once = std::sync::Once::new();
+    SWEPT.call_once(remove_ended_runs_dirs);
     let dir = std::env::temp_dir().join(format!("crackle-test-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// Removes the `crackle-test-NAME-PID` directories whose process `PID` is no longer running
+/// (Linux: no `/proc/PID`). A directory of a run still going, in this checkout or another, is
+/// left alone; elsewhere than Linux nothing is removed.
+fn remove_ended_runs_dirs() {
+    if !std::path::Path::new("/proc/self").exists() {
+        return;
+    }
+    let Ok(entries) = std::fs::read_dir(std::env::temp_dir()) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(rest) = name.to_str().and_then(|n| n.strip_prefix("crackle-test-")) else {
+            continue;
+        };
+        let Some(pid) = rest.rsplit('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+            continue;
+        };
+        if pid != std::process::id() && !std::path::Path::new(&format!("/proc/{pid}")).exists() {
+            let _ = std::fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 /// The stiffness matrix of a straight chain of `n` equal beams along x (`6(n+1)` degrees of
