@@ -20,13 +20,14 @@ use crate::error::{Error, Result};
 
 /// Every file `crackle run` writes into its directory (docs/outputs.md), besides the
 /// recordings of resumed parts, `run.from-STEP.rrd`.
-pub const RUN_FILES: [&str; 14] = [
+pub const RUN_FILES: [&str; 15] = [
     "config.toml",
     "stress_strain.csv",
     "breaks.csv",
     "bursts.csv",
     "fragments.csv",
     "grains.csv",
+    "grains_end.csv",
     "windows.csv",
     "strain_bins.csv",
     "correlation.csv",

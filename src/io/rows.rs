@@ -167,6 +167,15 @@ pub(crate) struct GrainRow {
     pub fragment: usize,
 }
 
+/// A row of `grains_end.csv`.
+#[derive(Debug, Serialize, Deserialize)]
+pub(crate) struct GrainEndRow {
+    pub id: usize,
+    pub x: Num,
+    pub y: Num,
+    pub z: Num,
+}
+
 /// A row of `fragments.csv`.
 #[derive(Debug, Serialize, Deserialize)]
 pub(crate) struct FragmentRow {
@@ -324,6 +333,15 @@ mod tests {
                     fragment: 0,
                 }),
                 GRAINS_HEADER,
+            ),
+            (
+                columns_of(GrainEndRow {
+                    id: 0,
+                    x: N,
+                    y: N,
+                    z: N,
+                }),
+                GRAINS_END_HEADER,
             ),
             (
                 columns_of(FragmentRow {

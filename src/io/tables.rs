@@ -6,8 +6,8 @@ use std::path::Path;
 use nalgebra::Vector3;
 
 use super::rows::{
-    BreakRow, BurstRow, BurstSeriesRow, CorrelationRow, FragmentRow, GrainRow, PooledGroupRow,
-    StressStrainRow, WindowRow, read_rows, to_csv,
+    BreakRow, BurstRow, BurstSeriesRow, CorrelationRow, FragmentRow, GrainEndRow, GrainRow,
+    PooledGroupRow, StressStrainRow, WindowRow, read_rows, to_csv,
 };
 use super::{prepare_out_dir, write_atomic, write_json};
 use crate::error::Result;
@@ -124,6 +124,37 @@ pub fn grains_csv(
     )
 }
 
+/// Header of `grains_end.csv`: one grain a row, at its position when the run ended.
+pub const GRAINS_END_HEADER: &str = "id,x,y,z";
+
+/// `grains_end.csv`: each grain's position (m) at the run's last step, a row per grain by its
+/// id in the sample as in `grains.csv`: with it, the displacement field of the failed sample.
+pub fn grains_end_csv(record: &crate::compression::RunRecord) -> String {
+    let p = &record.final_positions;
+    let mut at = vec![0usize; p.len()];
+    for (i, &id) in record.original_ids.iter().enumerate() {
+        at[id as usize] = i;
+    }
+    to_csv(
+        GRAINS_END_HEADER,
+        at.into_iter().enumerate().map(|(id, i)| GrainEndRow {
+            id,
+            x: p[i].x.into(),
+            y: p[i].y.into(),
+            z: p[i].z.into(),
+        }),
+    )
+}
+
+/// Reads `grains_end.csv`: each grain's position at the run's end (m), by grain id.
+pub fn read_grains_end(path: &Path) -> Result<Vec<Vector3<f64>>> {
+    let rows: Vec<GrainEndRow> = read_rows(path, GRAINS_END_HEADER)?;
+    Ok(rows
+        .iter()
+        .map(|r| Vector3::new(r.x.0, r.y.0, r.z.0))
+        .collect())
+}
+
 /// What `grains.csv` holds: each grain's initial position (m), radius (m) and fragment id.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GrainTable {
@@ -189,6 +220,10 @@ pub fn write_run(dir: &Path, run: &crate::experiment::RunResult) -> Result<()> {
     write_atomic(
         &dir.join("grains.csv"),
         grains_csv(&run.record, &run.fragments).as_bytes(),
+    )?;
+    write_atomic(
+        &dir.join("grains_end.csv"),
+        grains_end_csv(&run.record).as_bytes(),
     )?;
     let records: Vec<crate::analysis::crackling::BurstRecord> =
         run.bursts.iter().map(Into::into).collect();

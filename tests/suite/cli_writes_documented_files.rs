@@ -297,6 +297,7 @@ fn run_writes_the_documented_files() {
         ("bursts.csv", crackle::io::BURSTS_HEADER),
         ("fragments.csv", crackle::io::FRAGMENTS_HEADER),
         ("grains.csv", crackle::io::GRAINS_HEADER),
+        ("grains_end.csv", crackle::io::GRAINS_END_HEADER),
     ];
     let docs =
         std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/docs/outputs.md")).unwrap();
@@ -407,6 +408,34 @@ fn run_writes_the_documented_files() {
     assert_eq!(grains.positions.len(), particles);
     let fragments = read("fragments.csv").lines().count() - 1;
     assert!(grains.fragment.iter().all(|&f| f < fragments));
+    // grains_end.csv: the clamped layers moved as rigid bodies, the bottom one not at all and
+    // the top one straight down by ΔH = ε H0 (the strain's definition, paper §III); the free
+    // grains moved.
+    let end = crackle::io::read_grains_end(&out.join("grains_end.csv")).unwrap();
+    assert_eq!(end.len(), particles);
+    let dh = summary["final_strain"].as_f64().unwrap() * summary["height_m"].as_f64().unwrap();
+    assert!(dh > 0.0);
+    let mut free_moved = 0;
+    for ((p0, p1), role) in grains.positions.iter().zip(&end).zip(&grains.role) {
+        let descent = match role {
+            crackle::compression::Role::Bottom => 0.0,
+            crackle::compression::Role::Top => dh,
+            crackle::compression::Role::Free => {
+                free_moved += usize::from((p1 - p0).norm() > 1e-3 * dh);
+                continue;
+            }
+        };
+        assert!(
+            (p1.x - p0.x).abs() < 1e-12 && (p1.y - p0.y).abs() < 1e-12,
+            "{role:?} moved sideways"
+        );
+        assert!(
+            ((p0.z - p1.z) - descent).abs() <= 1e-6 * dh,
+            "{role:?}: {} against {descent}",
+            p0.z - p1.z
+        );
+    }
+    assert!(free_moved > 0);
     let config = crackle::io::read_config(&out.join("config.toml")).unwrap();
     let resolved = crackle::Config::resolve(
         Some(("run.toml", &std::fs::read_to_string(&cfg).unwrap())),
