@@ -17,8 +17,14 @@ of it the part down the dip; `dilatancy` = atan(−closing/slip), negative for a
 band). `dH` is the top layer's descent, `ε_end H0`; two rigid residues each held by its clamped
 layer could only move straight down against each other, `closing = dH sin θ`, `slip = dH cos
 θ` for a plane at θ to the load (printed as `axial`). `out` is the mean
-outward radial displacement of the band's grains (those outside the residues within the
-band's slab), against the residues' faces' mean: the material squeezed out of the side.
+outward radial displacement of the band's grains (those outside the residues between the two
+faces), against the residues' faces' mean: the material squeezed out of the side.
+
+The positions are those at the run's last step, and a run that stops when the stress has
+dropped (`compression.stop_stress_fraction`) stops inside the failure's dynamic collapse, its grains
+still moving (`kinetic_energy_j` of stress_strain.csv's last rows near its largest): the
+residues then still carry part of their elastic shortening, and these are the motions up to
+that moment, not those of a sample come to rest.
 """
 import csv, json, math, os, sys
 
@@ -40,7 +46,10 @@ def kinematics(run):
     end_path = os.path.join(run, 'grains_end.csv')
     if not os.path.exists(end_path):
         return None, 'no grains_end.csv'
-    if s.get('band_normal') is None or (s.get('second_fragment_mass_fraction') or 0) < 0.15:
+    # The residues from fragments.csv (a run split at its cut by residue_bridges.py keeps the
+    # unsplit fractions in its summary).
+    fr = list(csv.DictReader(open(os.path.join(run, 'fragments.csv'))))
+    if s.get('band_normal') is None or len(fr) < 2 or float(fr[1]['mass_fraction']) < 0.15:
         return None, 'no two residues'
     n, c = s['band_normal'], s['band_centre']
     g = list(csv.DictReader(open(os.path.join(run, 'grains.csv'))))
@@ -67,8 +76,9 @@ def kinematics(run):
     dip[2] -= 1.0
     dn = math.sqrt(dot(dip, dip))
     slip_dip = dot(t, dip) / dn if dn > 0 else math.nan
-    lo = max(side[i] for i in face_a)
-    hi = min(side[i] for i in face_b)
+    # The band's grains: outside the residues, between the two faces' mean positions.
+    lo = sum(side[i] for i in face_a) / len(face_a)
+    hi = sum(side[i] for i in face_b) / len(face_b)
     band = [i for i in range(len(g)) if frag[i] > 1 and lo <= side[i] <= hi]
 
     def radial_out(i):
