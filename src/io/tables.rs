@@ -97,6 +97,16 @@ pub fn bursts_csv(bursts: &[crate::analysis::bursts::Burst]) -> String {
 /// Header of `grains.csv`: one grain a row, at its position at the start of the loading.
 pub const GRAINS_HEADER: &str = "id,x,y,z,radius,role,fragment";
 
+/// The engine's index of each grain, by the grain's id in the sample: the per-grain tables
+/// have a row per grain by its id, wherever the engine kept it.
+fn engine_index_by_id(record: &crate::compression::RunRecord) -> impl Iterator<Item = usize> {
+    let mut at = vec![0usize; record.original_ids.len()];
+    for (i, &id) in record.original_ids.iter().enumerate() {
+        at[id as usize] = i;
+    }
+    at.into_iter()
+}
+
 /// `grains.csv`: each grain's initial position and radius (m), its role in the loading
 /// (`free`, `bottom`, `top`) and the fragment it belongs to at the end (the id of
 /// `fragments.csv`): the reassembled sample of the paper's Fig. 4.
@@ -105,22 +115,19 @@ pub fn grains_csv(
     fragments: &crate::analysis::fragments::Fragments,
 ) -> String {
     let (p, r) = (&record.initial_positions, &record.radius);
-    // A row per grain by its id in the sample, wherever the engine kept it.
-    let mut at = vec![0usize; p.len()];
-    for (i, &id) in record.original_ids.iter().enumerate() {
-        at[id as usize] = i;
-    }
     to_csv(
         GRAINS_HEADER,
-        at.into_iter().enumerate().map(|(id, i)| GrainRow {
-            id,
-            x: p[i].x.into(),
-            y: p[i].y.into(),
-            z: p[i].z.into(),
-            radius: r[i].into(),
-            role: record.roles[i],
-            fragment: fragments.of_grain[i],
-        }),
+        engine_index_by_id(record)
+            .enumerate()
+            .map(|(id, i)| GrainRow {
+                id,
+                x: p[i].x.into(),
+                y: p[i].y.into(),
+                z: p[i].z.into(),
+                radius: r[i].into(),
+                role: record.roles[i],
+                fragment: fragments.of_grain[i],
+            }),
     )
 }
 
@@ -131,18 +138,16 @@ pub const GRAINS_END_HEADER: &str = "id,x,y,z";
 /// id in the sample as in `grains.csv`: with it, the displacement field of the failed sample.
 pub fn grains_end_csv(record: &crate::compression::RunRecord) -> String {
     let p = &record.final_positions;
-    let mut at = vec![0usize; p.len()];
-    for (i, &id) in record.original_ids.iter().enumerate() {
-        at[id as usize] = i;
-    }
     to_csv(
         GRAINS_END_HEADER,
-        at.into_iter().enumerate().map(|(id, i)| GrainEndRow {
-            id,
-            x: p[i].x.into(),
-            y: p[i].y.into(),
-            z: p[i].z.into(),
-        }),
+        engine_index_by_id(record)
+            .enumerate()
+            .map(|(id, i)| GrainEndRow {
+                id,
+                x: p[i].x.into(),
+                y: p[i].y.into(),
+                z: p[i].z.into(),
+            }),
     )
 }
 

@@ -94,4 +94,8 @@ fn the_morton_order_is_a_layout_of_the_same_sample() {
     assert_eq!(one.record.curve, two.record.curve);
     assert_eq!(one.record.breaks, two.record.breaks);
     assert_eq!(crackle::io::breaks_csv(&one), crackle::io::breaks_csv(&two));
+    assert_eq!(
+        crackle::io::grains_end_csv(&one.record),
+        crackle::io::grains_end_csv(&two.record)
+    );
 }
