@@ -41,6 +41,31 @@ def dot(a, b):
     return sum(x * y for x, y in zip(a, b))
 
 
+def contact_overlaps(band, p0, u, frag, radius):
+    """Median and 90th percentile of overlap / R_eff over the touching pairs of `band` grains in
+    different fragments, at the end positions `p0 + u`."""
+    x = {i: [a + b for a, b in zip(p0[i], u[i])] for i in band}
+    h = 2.0 * max((radius[i] for i in band), default=1.0)
+    cells = {}
+    for i in band:
+        cells.setdefault(tuple(math.floor(c / h) for c in x[i]), []).append(i)
+    rel = []
+    for (cx, cy, cz), ids in cells.items():
+        near = [j for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
+                for j in cells.get((cx + dx, cy + dy, cz + dz), [])]
+        for i in ids:
+            for j in near:
+                if j <= i or frag[i] == frag[j]:
+                    continue
+                ov = radius[i] + radius[j] - math.dist(x[i], x[j])
+                if ov > 0:
+                    rel.append(ov * (radius[i] + radius[j]) / (radius[i] * radius[j]))
+    if not rel:
+        return math.nan, math.nan
+    rel.sort()
+    return rel[len(rel) // 2], rel[min(len(rel) - 1, (9 * len(rel)) // 10)]
+
+
 def kinematics(run):
     s = json.load(open(os.path.join(run, 'summary.json')))
     end_path = os.path.join(run, 'grains_end.csv')
@@ -89,12 +114,13 @@ def kinematics(run):
     faces = face_a + face_b
     out_faces = sum(map(radial_out, faces)) / len(faces)
     dh = s['final_strain'] * s['height_m']
-    return dict(angle=s['band_angle_deg'], dh=dh, closing=closing, slip=slip,
+    return dict(overlap=contact_overlaps(band, p0, u, frag, [float(r['radius']) for r in g]),
+                angle=s['band_angle_deg'], dh=dh, closing=closing, slip=slip,
                 slip_dip=slip_dip, band_grains=len(band), out_band=out_band,
                 out_faces=out_faces), None
 
 
-print('run  angle  dH_um  closing/dH  slip/dH  slip_down_dip/dH  dilatancy_deg  axial_closing/dH  axial_slip/dH  band_grains  out_band/dH  out_faces/dH')
+print('run  angle  dH_um  closing/dH  slip/dH  slip_down_dip/dH  dilatancy_deg  axial_closing/dH  axial_slip/dH  band_grains  out_band/dH  out_faces/dH  overlap_median  overlap_p90')
 for run in sys.argv[1:]:
     k, why = kinematics(run)
     if k is None:
@@ -105,4 +131,4 @@ for run in sys.argv[1:]:
     print(f"{run}  {k['angle']:.1f}  {dh * 1e6:.1f}  {k['closing'] / dh:.3f}  {k['slip'] / dh:.3f}  "
           f"{k['slip_dip'] / dh:.3f}  {psi:.1f}  {math.sin(math.radians(k['angle'])):.3f}  "
           f"{math.cos(math.radians(k['angle'])):.3f}  {k['band_grains']}  {k['out_band'] / dh:.3f}  "
-          f"{k['out_faces'] / dh:.3f}")
+          f"{k['out_faces'] / dh:.3f}  {k['overlap'][0]:.4f}  {k['overlap'][1]:.4f}")
