@@ -144,6 +144,9 @@ pub struct SampleScalars {
     /// Median local angle of the band's mid-surface to the load axis, degrees.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub band_surface_angle_deg: f64,
+    /// The mean angle of the residues' own faces to the load axis, degrees.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub band_faces_angle_deg: f64,
     /// Fraction of the beams broken at the end.
     #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub final_damage: f64,
@@ -180,6 +183,7 @@ impl Default for SampleScalars {
             band_localization: nan,
             band_slab_mass_fraction: nan,
             band_surface_angle_deg: nan,
+            band_faces_angle_deg: nan,
             final_damage: nan,
             largest_burst: 0,
             largest_burst_strain: nan,
@@ -290,6 +294,8 @@ pub struct Aggregate {
     pub band_angle_deg: Spread,
     /// The band's median local surface angle (deg) across samples.
     pub band_surface_angle_deg: Spread,
+    /// The mean angle of the residues' faces (deg) across samples.
+    pub band_faces_angle_deg: Spread,
     /// Fragment mass fit of the pooled intermediate masses over each sample's mass: τ, μ,
     /// `m*/m0` (NaN when too few).
     pub tau_fragments: f64,
@@ -484,6 +490,7 @@ pub fn aggregate(
         band_surface_angle_deg: Spread::of(
             samples.iter().map(|s| s.scalars.band_surface_angle_deg),
         ),
+        band_faces_angle_deg: Spread::of(samples.iter().map(|s| s.scalars.band_faces_angle_deg)),
         tau_fragments: frag.map_or(f64::NAN, |f| f.exponent),
         tau_fragments_se: frag.map_or(f64::NAN, |f| f.exponent_se),
         mu_fragments: frag.map_or(f64::NAN, |f| f.stretch),

@@ -177,6 +177,13 @@ pub struct BandSummary {
     /// angle where the band is curved (a cone), the plane's where it is flat (NaN if no band,
     /// or too few columns).
     pub band_surface_angle_deg: f64,
+    /// Angles of the residues' own faces to the load axis, degrees, the upper residue's first
+    /// (least-squares planes of the grains facing the band; NaN if no band, or a face too
+    /// small).
+    pub band_face_angles_deg: [f64; 2],
+    /// The mean of the two faces' angles, degrees: the band's orientation read by its faces
+    /// (NaN if no band, or a face too small).
+    pub band_faces_angle_deg: f64,
 }
 
 impl BandSummary {
@@ -200,6 +207,8 @@ impl BandSummary {
                 band_localization: nan,
                 band_slab_mass_fraction: nan,
                 band_surface_angle_deg: nan,
+                band_face_angles_deg: [nan; 2],
+                band_faces_angle_deg: nan,
             };
         };
         let (localization, slab) = if b.width_m > 0.0 {
@@ -232,6 +241,8 @@ impl BandSummary {
             band_localization: localization,
             band_slab_mass_fraction: slab,
             band_surface_angle_deg: b.surface_angle_deg,
+            band_face_angles_deg: b.face_angles_deg,
+            band_faces_angle_deg: 0.5 * (b.face_angles_deg[0] + b.face_angles_deg[1]),
         }
     }
 }

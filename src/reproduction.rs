@@ -276,6 +276,15 @@ pub fn table(samples: &[SampleData], agg: &Aggregate) -> Vec<Row> {
         Some((25.0, 50.0)),
         |s| s.scalars.band_surface_angle_deg,
     );
+    // Reported, not judged: the judged rows stay those every study question was counted on
+    // (docs/model-choices.md, Question 51).
+    t.per_sample(
+        "band_faces_angle_deg",
+        "band angle to the load axis, ° (mean of the residues' own faces)",
+        "30–45",
+        None,
+        |s| s.scalars.band_faces_angle_deg,
+    );
     t.per_sample(
         "band_width_diameters",
         "band width, mean diameters",

@@ -9,9 +9,11 @@
 //! the residues lie farthest apart, its angle to the load axis `z` is `asin |n_z|` (0° for a
 //! vertical band, 90° for a horizontal one), its width the distance across the plane over
 //! which the grains outside the residues hold at least half the mass ([`damage_band`];
-//! docs/model-choices.md, "How the band is measured").
+//! docs/model-choices.md, "How the band is measured"). Each residue's own face is measured too
+//! ([`face_angle`]): on rough faces the plane of greatest gap is set by the few grains nearest
+//! each other, and lies steeper than the faces (docs/model-choices.md, Question 51).
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::Serialize;
 
 use crate::bonds::network::BeamNetwork;
@@ -270,6 +272,11 @@ pub struct Band {
     /// flanks' angle for a curved one (a cone reads as a layer across the load in
     /// `angle_deg`). NaN with fewer than [`SURFACE_MIN_COLUMNS`] columns.
     pub surface_angle_deg: f64,
+    /// Angle of each residue's own face to the load axis, degrees, the upper residue's first:
+    /// the least-squares plane of its grains facing the band (see [`face_angle`]). Both the
+    /// plane's `angle_deg` for a band between parallel planar faces; NaN for a face of fewer
+    /// than [`FACE_MIN_GRAINS`] grains.
+    pub face_angles_deg: [f64; 2],
 }
 
 /// The mean of the smallest fraction `q` of `x` (reordered in place; at least one value).
@@ -478,8 +485,19 @@ pub fn damage_band(
     if normal.z < 0.0 {
         normal = -normal;
     }
+    // The faces are looked for within four diameters beyond the band's half-width of its
+    // mid-plane, so that a crack inside a residue is not taken for its face.
+    let window = (normal, centre, 0.5 * width + FACE_WINDOW_DIAMETERS * mean_d);
+    let faces = [0, 1].map(|k| face_angle(frags, k, pos, radius, window));
+    let mean_z = |set: &[Vector3<f64>]| set.iter().map(|p| p.z).sum::<f64>() / set.len() as f64;
+    let face_angles_deg = if mean_z(&a) >= mean_z(&b) {
+        faces
+    } else {
+        [faces[1], faces[0]]
+    };
     Some(Band {
         surface_angle_deg,
+        face_angles_deg,
         angle_deg: normal.z.abs().min(1.0).asin().to_degrees(),
         width_m: width,
         width_diameters: width / mean_d,
@@ -494,6 +512,103 @@ pub fn damage_band(
         },
         particles: frags.of_grain.iter().filter(|&&f| f >= 2).count(),
     })
+}
+
+/// Grains a residue's face needs for its plane; fewer give NaN.
+pub const FACE_MIN_GRAINS: usize = 20;
+
+/// How far beyond the band's half-width a face's grains are looked for, in mean diameters.
+const FACE_WINDOW_DIAMETERS: f64 = 4.0;
+
+/// A grain faces another fragment when one of its grains is nearer than this many times
+/// their contact distance.
+const FACE_NEAR: f64 = 1.2;
+
+/// A face's grains further than this from its first fit, in mean diameters, are dropped
+/// before the second.
+const FACE_OUTLIER_DIAMETERS: f64 = 2.0;
+
+/// The angle to the load axis (`z`, through `x = y = 0`), degrees, of residue `k`'s face: the
+/// least-squares plane of the residue's grains that have a grain of another fragment nearer
+/// than [`FACE_NEAR`] times their contact distance, leaving out those within a mean diameter
+/// of the cylinder's side (the cylinder's radius the grains' largest reach from the axis) and
+/// those outside `window` = (unit normal, point, half-width), a slab around the band's plane;
+/// fitted again after dropping the grains more than [`FACE_OUTLIER_DIAMETERS`] off the first
+/// fit. NaN with fewer than [`FACE_MIN_GRAINS`] grains.
+pub fn face_angle(
+    frags: &Fragments,
+    k: usize,
+    pos: &[Vector3<f64>],
+    radius: &[f64],
+    window: (Vector3<f64>, Vector3<f64>, f64),
+) -> f64 {
+    use std::collections::HashMap;
+    let (wn, wc, half) = window;
+    let mean_d = 2.0 * radius.iter().sum::<f64>() / radius.len() as f64;
+    let r_max = radius.iter().fold(0.0f64, |m, &r| m.max(r));
+    let axis = |p: &Vector3<f64>| p.x.hypot(p.y);
+    let r_cyl = (0..pos.len()).fold(0.0f64, |m, i| m.max(axis(&pos[i]) + radius[i]));
+    let cell = 2.0 * FACE_NEAR * r_max;
+    let key = |p: &Vector3<f64>| {
+        (
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
+        )
+    };
+    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+    for (i, p) in pos.iter().enumerate() {
+        grid.entry(key(p)).or_default().push(i);
+    }
+    let faces_other = |i: usize| {
+        let (x, y, z) = key(&pos[i]);
+        (-1..=1).any(|dx| {
+            (-1..=1).any(|dy| {
+                (-1..=1).any(|dz| {
+                    grid.get(&(x + dx, y + dy, z + dz)).is_some_and(|cell| {
+                        cell.iter().any(|&j| {
+                            frags.of_grain[j] != k
+                                && (pos[j] - pos[i]).norm() < FACE_NEAR * (radius[i] + radius[j])
+                        })
+                    })
+                })
+            })
+        })
+    };
+    let face: Vec<Vector3<f64>> = (0..pos.len())
+        .filter(|&i| frags.of_grain[i] == k)
+        .filter(|&i| axis(&pos[i]) <= r_cyl - mean_d)
+        .filter(|&i| wn.dot(&(pos[i] - wc)).abs() <= half)
+        .filter(|&i| faces_other(i))
+        .map(|i| pos[i])
+        .collect();
+    if face.len() < FACE_MIN_GRAINS {
+        return f64::NAN;
+    }
+    // The normal of the least-squares plane: the covariance's least eigenvector.
+    let fit = |pts: &[Vector3<f64>]| {
+        let c = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
+        let cov = pts
+            .iter()
+            .fold(Matrix3::zeros(), |m, p| m + (p - c) * (p - c).transpose());
+        let e = SymmetricEigen::new(cov);
+        let low = (0..3)
+            .min_by(|&a, &b| e.eigenvalues[a].total_cmp(&e.eigenvalues[b]))
+            .unwrap_or(0);
+        (c, e.eigenvectors.column(low).into_owned())
+    };
+    let (c, n) = fit(&face);
+    let kept: Vec<Vector3<f64>> = face
+        .iter()
+        .copied()
+        .filter(|p| n.dot(&(p - c)).abs() < FACE_OUTLIER_DIAMETERS * mean_d)
+        .collect();
+    let (_, n) = if kept.len() >= FACE_MIN_GRAINS {
+        fit(&kept)
+    } else {
+        (c, n)
+    };
+    n.z.abs().min(1.0).asin().to_degrees()
 }
 
 /// Columns of the band's mid-surface a local angle needs; fewer give NaN.
@@ -858,6 +973,43 @@ mod tests {
             "surface {} for flanks at 40°",
             band.surface_angle_deg
         );
+    }
+
+    #[test]
+    fn the_faces_of_a_cut_are_its_planes() {
+        // Parallel faces: both read the plane's angle.
+        for (angle, width) in [(35.0, 3.0), (60.0, 2.0), (90.0, 4.0)] {
+            let (pos, frags) = cut_cylinder(angle, width, 0.3);
+            let band = unit_band(&pos, &frags);
+            for face in band.face_angles_deg {
+                assert!(
+                    (face - angle).abs() < 1.0,
+                    "face {face} for a plane at {angle}°"
+                );
+            }
+        }
+        // A wedge: the upper residue's face at 45°, the lower's at 60°, a band of 3 between
+        // them on the axis; each face its own angle, the upper one first.
+        let pos = cylinder_lattice(0.3);
+        let normal = |deg: f64| {
+            let tilt = (90.0 - deg).to_radians();
+            Vector3::new(tilt.sin(), 0.0, tilt.cos())
+        };
+        let (up, low, centre) = (normal(45.0), normal(60.0), Vector3::new(0.0, 0.0, 23.0));
+        let mut frags = cut_by(&pos, |p| up.dot(&(p - centre)), 0.0);
+        for (i, p) in pos.iter().enumerate() {
+            frags.of_grain[i] = if up.dot(&(p - centre)) > 1.5 {
+                0
+            } else if low.dot(&(p - centre)) < -1.5 {
+                1
+            } else {
+                2 + i
+            };
+        }
+        let band = unit_band(&pos, &frags);
+        let [upper, lower] = band.face_angles_deg;
+        assert!((upper - 45.0).abs() < 1.0, "upper face {upper} for 45°");
+        assert!((lower - 60.0).abs() < 1.0, "lower face {lower} for 60°");
     }
 
     #[test]

@@ -463,7 +463,7 @@ fn describe(a: &Aggregate) -> String {
         a.window_cutoff
     );
     s.push_str(&format!(
-        "aggregate: peak strain {:.5} ± {:.5}, peak stress {:.2} ± {:.2} MPa, E {:.2} ± {:.2} GPa, band angle {:.1} ± {:.1}° (plane) and {:.1} ± {:.1}° (local surface) ({} samples with a band)\n",
+        "aggregate: peak strain {:.5} ± {:.5}, peak stress {:.2} ± {:.2} MPa, E {:.2} ± {:.2} GPa, band angle {:.1} ± {:.1}° (plane), {:.1} ± {:.1}° (local surface) and {:.1} ± {:.1}° (the residues' faces) ({} samples with a band)\n",
         a.peak_strain.mean,
         a.peak_strain.se,
         a.peak_stress_pa.mean * 1e-6,
@@ -474,6 +474,8 @@ fn describe(a: &Aggregate) -> String {
         a.band_angle_deg.se,
         a.band_surface_angle_deg.mean,
         a.band_surface_angle_deg.se,
+        a.band_faces_angle_deg.mean,
+        a.band_faces_angle_deg.se,
         a.band_angle_deg.n
     ));
     s.push_str(&format!(

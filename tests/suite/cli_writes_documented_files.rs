@@ -351,6 +351,8 @@ fn run_writes_the_documented_files() {
             "band_localization",
             "band_slab_mass_fraction",
             "band_surface_angle_deg",
+            "band_face_angles_deg",
+            "band_faces_angle_deg",
             "fragments",
             "largest_fragment_mass_fraction",
             "second_fragment_mass_fraction",
