@@ -10,7 +10,7 @@
 //! vertical band, 90° for a horizontal one), its width the distance across the plane over
 //! which the grains outside the residues hold at least half the mass ([`damage_band`];
 //! docs/model-choices.md, "How the band is measured"). Each residue's own face is measured too
-//! ([`face_angle`]): on rough faces the plane of greatest gap is set by the few grains nearest
+//! ([`face_angles`]): on rough faces the plane of greatest gap is set by the few grains nearest
 //! each other, and lies steeper than the faces (docs/model-choices.md, Question 51).
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
@@ -273,7 +273,7 @@ pub struct Band {
     /// `angle_deg`). NaN with fewer than [`SURFACE_MIN_COLUMNS`] columns.
     pub surface_angle_deg: f64,
     /// Angle of each residue's own face to the load axis, degrees, the upper residue's first:
-    /// the least-squares plane of its grains facing the band (see [`face_angle`]). Both the
+    /// the least-squares plane of its grains facing the band (see [`face_angles`]). Both the
     /// plane's `angle_deg` for a band between parallel planar faces; NaN for a face of fewer
     /// than [`FACE_MIN_GRAINS`] grains.
     pub face_angles_deg: [f64; 2],
@@ -488,7 +488,7 @@ pub fn damage_band(
     // The faces are looked for within four diameters beyond the band's half-width of its
     // mid-plane, so that a crack inside a residue is not taken for its face.
     let window = (normal, centre, 0.5 * width + FACE_WINDOW_DIAMETERS * mean_d);
-    let faces = [0, 1].map(|k| face_angle(frags, k, pos, radius, window));
+    let faces = face_angles(frags, pos, radius, window);
     let mean_z = |set: &[Vector3<f64>]| set.iter().map(|p| p.z).sum::<f64>() / set.len() as f64;
     let face_angles_deg = if mean_z(&a) >= mean_z(&b) {
         faces
@@ -528,20 +528,19 @@ const FACE_NEAR: f64 = 1.2;
 /// before the second.
 const FACE_OUTLIER_DIAMETERS: f64 = 2.0;
 
-/// The angle to the load axis (`z`, through `x = y = 0`), degrees, of residue `k`'s face: the
-/// least-squares plane of the residue's grains that have a grain of another fragment nearer
+/// The angles to the load axis (`z`, through `x = y = 0`), degrees, of the faces of residues 0
+/// and 1, each the least-squares plane of the residue's grains that have a grain of another fragment nearer
 /// than [`FACE_NEAR`] times their contact distance, leaving out those within a mean diameter
 /// of the cylinder's side (the cylinder's radius the grains' largest reach from the axis) and
 /// those outside `window` = (unit normal, point, half-width), a slab around the band's plane;
 /// fitted again after dropping the grains more than [`FACE_OUTLIER_DIAMETERS`] off the first
-/// fit. NaN with fewer than [`FACE_MIN_GRAINS`] grains.
-pub fn face_angle(
+/// fit. NaN for a face of fewer than [`FACE_MIN_GRAINS`] grains.
+pub fn face_angles(
     frags: &Fragments,
-    k: usize,
     pos: &[Vector3<f64>],
     radius: &[f64],
     window: (Vector3<f64>, Vector3<f64>, f64),
-) -> f64 {
+) -> [f64; 2] {
     use std::collections::HashMap;
     let (wn, wc, half) = window;
     let mean_d = 2.0 * radius.iter().sum::<f64>() / radius.len() as f64;
@@ -560,7 +559,7 @@ pub fn face_angle(
     for (i, p) in pos.iter().enumerate() {
         grid.entry(key(p)).or_default().push(i);
     }
-    let faces_other = |i: usize| {
+    let faces_other = |i: usize, k: usize| {
         let (x, y, z) = key(&pos[i]);
         (-1..=1).any(|dx| {
             (-1..=1).any(|dy| {
@@ -575,16 +574,15 @@ pub fn face_angle(
             })
         })
     };
-    let face: Vec<Vector3<f64>> = (0..pos.len())
-        .filter(|&i| frags.of_grain[i] == k)
-        .filter(|&i| axis(&pos[i]) <= r_cyl - mean_d)
-        .filter(|&i| wn.dot(&(pos[i] - wc)).abs() <= half)
-        .filter(|&i| faces_other(i))
-        .map(|i| pos[i])
-        .collect();
-    if face.len() < FACE_MIN_GRAINS {
-        return f64::NAN;
-    }
+    let face_of = |k: usize| -> Vec<Vector3<f64>> {
+        (0..pos.len())
+            .filter(|&i| frags.of_grain[i] == k)
+            .filter(|&i| axis(&pos[i]) <= r_cyl - mean_d)
+            .filter(|&i| wn.dot(&(pos[i] - wc)).abs() <= half)
+            .filter(|&i| faces_other(i, k))
+            .map(|i| pos[i])
+            .collect()
+    };
     // The normal of the least-squares plane: the covariance's least eigenvector.
     let fit = |pts: &[Vector3<f64>]| {
         let c = pts.iter().sum::<Vector3<f64>>() / pts.len() as f64;
@@ -597,18 +595,24 @@ pub fn face_angle(
             .unwrap_or(0);
         (c, e.eigenvectors.column(low).into_owned())
     };
-    let (c, n) = fit(&face);
-    let kept: Vec<Vector3<f64>> = face
-        .iter()
-        .copied()
-        .filter(|p| n.dot(&(p - c)).abs() < FACE_OUTLIER_DIAMETERS * mean_d)
-        .collect();
-    let (_, n) = if kept.len() >= FACE_MIN_GRAINS {
-        fit(&kept)
-    } else {
-        (c, n)
-    };
-    n.z.abs().min(1.0).asin().to_degrees()
+    [0, 1].map(|k| {
+        let face = face_of(k);
+        if face.len() < FACE_MIN_GRAINS {
+            return f64::NAN;
+        }
+        let (c, n) = fit(&face);
+        let kept: Vec<Vector3<f64>> = face
+            .iter()
+            .copied()
+            .filter(|p| n.dot(&(p - c)).abs() < FACE_OUTLIER_DIAMETERS * mean_d)
+            .collect();
+        let (_, n) = if kept.len() >= FACE_MIN_GRAINS {
+            fit(&kept)
+        } else {
+            (c, n)
+        };
+        n.z.abs().min(1.0).asin().to_degrees()
+    })
 }
 
 /// Columns of the band's mid-surface a local angle needs; fewer give NaN.
