@@ -17,6 +17,7 @@ use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 use serde::Serialize;
 
 use crate::bonds::network::BeamNetwork;
+use crate::sample::grid::Grid;
 
 /// The beams as the fragment analysis sees them: each beam's two grains and whether it is
 /// intact (a run's record, or a live network).
@@ -541,38 +542,25 @@ pub fn face_angles(
     radius: &[f64],
     window: (Vector3<f64>, Vector3<f64>, f64),
 ) -> [f64; 2] {
-    use std::collections::HashMap;
     let (wn, wc, half) = window;
     let mean_d = 2.0 * radius.iter().sum::<f64>() / radius.len() as f64;
     let r_max = radius.iter().fold(0.0f64, |m, &r| m.max(r));
     let axis = |p: &Vector3<f64>| p.x.hypot(p.y);
     let r_cyl = (0..pos.len()).fold(0.0f64, |m, i| m.max(axis(&pos[i]) + radius[i]));
     let cell = 2.0 * FACE_NEAR * r_max;
-    let key = |p: &Vector3<f64>| {
-        (
-            (p.x / cell).floor() as i64,
-            (p.y / cell).floor() as i64,
-            (p.z / cell).floor() as i64,
-        )
-    };
-    let mut grid: HashMap<(i64, i64, i64), Vec<usize>> = HashMap::new();
+    let z_top = pos.iter().fold(0.0f64, |m, p| m.max(p.z));
+    let mut grid = Grid::new(r_cyl.max(cell), z_top.max(cell), cell);
     for (i, p) in pos.iter().enumerate() {
-        grid.entry(key(p)).or_default().push(i);
+        grid.insert(i as u32, [p.x, p.y, p.z]);
     }
     let faces_other = |i: usize, k: usize| {
-        let (x, y, z) = key(&pos[i]);
-        (-1..=1).any(|dx| {
-            (-1..=1).any(|dy| {
-                (-1..=1).any(|dz| {
-                    grid.get(&(x + dx, y + dy, z + dz)).is_some_and(|cell| {
-                        cell.iter().any(|&j| {
-                            frags.of_grain[j] != k
-                                && (pos[j] - pos[i]).norm() < FACE_NEAR * (radius[i] + radius[j])
-                        })
-                    })
-                })
-            })
-        })
+        let mut found = false;
+        grid.for_each_near([pos[i].x, pos[i].y, pos[i].z], |j| {
+            let j = j as usize;
+            found |= frags.of_grain[j] != k
+                && (pos[j] - pos[i]).norm() < FACE_NEAR * (radius[i] + radius[j]);
+        });
+        found
     };
     let face_of = |k: usize| -> Vec<Vector3<f64>> {
         (0..pos.len())
